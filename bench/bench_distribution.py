@@ -1,0 +1,119 @@
+"""Benchmark of the torque distribution (thesis 3.4) and of the planar response (4.2).
+
+Prints the time to distribute the torques of 30,000 random sides with the exact ``power`` and ``traction``
+objectives and with the thesis's heuristic, how often and by how much the heuristic misses the power optimum
+on the feasible ones, and the time of :func:`rover_model.planar.planar_response` on 10,000 sides.
+
+Run from the repository root::
+
+    PYTHONPATH=rover_model python3 bench/bench_distribution.py [--sides 30000] [--seed 1]
+
+The random sides are rough-terrain configurations of a rover of about 0.7 m wheelbase: contact points
+scattered by 5 cm along and 8 cm across the ground, ground angles within +-0.5 rad, pivots scattered around
+their nominal places, wheel radii 5 to 15 cm; body loads of 20 to 150 N with a push of up to 40 % of it and a
+moment of up to 5 % of it times 1 m; friction 0.2 to 1.0 and saturation torques of 20 to 100 % of half the
+load times the radius, drawn per wheel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from rover_model.distribution import torque_distribution
+from rover_model.planar import PlanarSide, planar_response
+
+
+def random_problems(rng: np.random.Generator, n: int):
+    """``n`` random sides with loads, friction and saturation torques (see the module docstring)."""
+    x = np.array([-0.4, 0.0, 0.3]) + rng.uniform(-0.05, 0.05, (n, 3))
+    z = rng.uniform(-0.08, 0.08, (n, 3))
+    q = np.stack([rng.uniform(0.08, 0.22, n), rng.uniform(0.1, 0.2, n) + z[:, 1:].mean(1)], -1)
+    pr = np.stack([rng.uniform(-0.2, 0.1, n), rng.uniform(0.2, 0.3, n) + z.mean(1)], -1)
+    r = rng.uniform(0.05, 0.15, n)
+    side = PlanarSide(np.stack([x, z], -1), rng.uniform(-0.5, 0.5, (n, 3)), q, pr, r)
+    fz = rng.uniform(-150.0, -20.0, n)
+    fx = rng.uniform(-0.4, 0.4, n) * -fz
+    my = rng.uniform(-0.05, 0.05, n) * -fz
+    mu = rng.uniform(0.2, 1.0, (n, 3))
+    tau = rng.uniform(0.2, 1.0, (n, 3)) * (-fz * r * 0.5)[:, None]
+    return side, fx, fz, my, mu, tau
+
+
+def _timed(function, *args, repeat: int = 2, **kwargs):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = function(*args, **kwargs)
+        best = min(best, time.perf_counter() - start)
+    return best, out
+
+
+def run(n_sides: int = 30000, seed: int = 1, n_response: int = 10000, repeat: int = 2) -> dict:
+    """Run the benchmark; returns the figures printed by :func:`main` (times in s, fractions in [0, 1])."""
+    rng = np.random.default_rng(seed)
+    side, fx, fz, my, mu, tau = random_problems(rng, n_sides)
+    out = {"sides": n_sides}
+    results = {}
+    for objective in ("power", "traction", "thesis"):
+        out[f"time_{objective}_s"], results[objective] = _timed(
+            torque_distribution, side, fx, fz, my, mu=mu, tau_sat_nm=tau, objective=objective, repeat=repeat)
+    best, thesis = results["power"], results["thesis"]
+    feasible = best.feasible
+    out["feasible_fraction"] = float(feasible.mean())
+    out["singular"] = int(best.singular.sum())
+    produced = np.isfinite(thesis.power_value)
+    claims_none = feasible & ~produced
+    returns_infeasible = feasible & produced & ~thesis.feasible
+    valid = feasible & produced & thesis.feasible
+    excess = (thesis.power_value[valid] - best.power_value[valid]) / best.power_value[valid]
+    suboptimal = excess > 1e-9
+    n_feasible = max(int(feasible.sum()), 1)
+    out["thesis_suboptimal_fraction"] = float(suboptimal.sum() / n_feasible)
+    out["thesis_median_excess"] = float(np.median(excess[suboptimal])) if suboptimal.any() else 0.0
+    out["thesis_max_excess"] = float(excess.max()) if excess.size else 0.0
+    out["thesis_wrongly_infeasible_fraction"] = float(claims_none.sum() / n_feasible)
+    out["thesis_violating_point_fraction"] = float(returns_infeasible.sum() / n_feasible)
+    out["thesis_never_better"] = bool(np.all(excess >= -1e-9))
+    # Planar response (4.2) to random torques of up to a third of the load times the radius, 10,000 sides.
+    k = min(n_response, n_sides)
+    sub = side.select(slice(0, k))
+    torques = rng.uniform(-1, 1, (k, 3)) * (0.4 * -fz[:k] * sub.wheel_radius_m / 3)[:, None]
+    out["response_sides"] = k
+    out["time_response_s"], response = _timed(planar_response, sub, torques, fz[:k], my[:k], mu_static=0.6,
+                                              mu_dynamic=0.5, repeat=repeat)
+    out["response_consistent_fraction"] = float(response.consistent.mean())
+    out["response_all_stick_fraction"] = float(np.all(response.wheel_states == 0, axis=-1).mean())
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sides", type=int, default=30000, help="number of random sides (default 30000)")
+    parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    args = parser.parse_args(argv)
+    r = run(args.sides, args.seed)
+    n = r["sides"]
+    print(f"torque distribution, {n} random sides ({100 * r['feasible_fraction']:.1f} % feasible, "
+          f"{r['singular']} singular):")
+    for objective in ("power", "traction", "thesis"):
+        t = r[f"time_{objective}_s"]
+        print(f"  {objective:<9s} {t:8.3f} s  ({1e6 * t / n:6.1f} us per side)")
+    print("thesis heuristic (3.4.2) against the exact power optimum, over the feasible sides:")
+    print(f"  suboptimal:                       {100 * r['thesis_suboptimal_fraction']:.2f} %")
+    print(f"  relative excess power, median:    {100 * r['thesis_median_excess']:.3f} % (of the suboptimal)")
+    print(f"  relative excess power, maximum:   {100 * r['thesis_max_excess']:.3f} %")
+    print(f"  wrongly reports no solution:      {100 * r['thesis_wrongly_infeasible_fraction']:.2f} %")
+    print(f"  returns a point violating 3-1:    {100 * r['thesis_violating_point_fraction']:.2f} %")
+    k = r["response_sides"]
+    print(f"planar response (4.2), {k} sides: {r['time_response_s']:.3f} s "
+          f"({1e6 * r['time_response_s'] / k:.1f} us per side; {100 * r['response_consistent_fraction']:.2f} % "
+          f"consistent, {100 * r['response_all_stick_fraction']:.1f} % all wheels sticking)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

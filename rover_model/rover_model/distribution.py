@@ -1,0 +1,823 @@
+r"""Wheel torque distribution of one rocker-bogie side (thesis 3.4) and the evaluation measures of 3.5.
+
+With the body load of a side known (thesis 3.2), the side's four balances leave two traction forces free:
+:func:`rover_model.planar.affine_solution` gives ``T3, N1, N2, N3`` as affine functions of ``x = (T1, T2)``
+(3-34). The physical constraints of table 3-1 are then 15 half-planes of the ``(T1, T2)`` plane, numbered as in
+the thesis:
+
+====  ===================  ====  ===================  ====  ===========
+ 1    ``r*T1<=tau_sat``     2    ``r*T1>=-tau_sat``    13   ``N1>=0``
+ 3    ``r*T2<=tau_sat``     4    ``r*T2>=-tau_sat``    14   ``N2>=0``
+ 5    ``r*T3<=tau_sat``     6    ``r*T3>=-tau_sat``    15   ``N3>=0``
+ 7    ``T1<=mu1*N1``        8    ``T1>=-mu1*N1``
+ 9    ``T2<=mu2*N2``       10    ``T2>=-mu2*N2``
+11    ``T3<=mu3*N3``       12    ``T3>=-mu3*N3``
+====  ===================  ====  ===================  ====  ===========
+
+(the saturation torque and the friction coefficient may differ from wheel to wheel). Their intersection, the
+feasible polygon, is bounded (by 1 to 4). :func:`torque_distribution` picks a point of it by one of three
+objectives, every one vectorised over leading batch dimensions:
+
+``power``
+    Minimise ``sum_i w_i tau_i^2`` (the winding power 3-41 when ``w_i = R_i / (n_i k_i)^2``; equal weights by
+    default). The objective is a strictly convex quadratic of ``x`` (its Hessian contains ``diag(w1, w2)``), so
+    its minimiser over the polygon is unique and some set of at most two independent constraints is active
+    there: none (the unconstrained minimiser), one (the minimiser on that constraint's line) or two (their
+    intersection). The minimiser is therefore one of the ``1 + 15 + 105`` candidates "unconstrained minimiser,
+    minimiser on each line, each pairwise vertex", and any feasible candidate costs at least as much; the
+    feasible candidate of least cost is the exact optimum.
+``traction``
+    Minimise the largest slip ratio ``max_i |T_i| / (mu_i N_i)`` (Iagnemma and Dubowsky's rough-terrain
+    criterion). Each ratio is linear-fractional, so the objective is quasi-convex: the optimal set ``X*`` at the
+    optimum ``t*`` is the polygon cut by the six half-planes ``+-T_i <= t* mu_i N_i`` (linear at fixed ``t``).
+    An extreme point of ``X*`` is the intersection of two of its lines, which (an argument on each case) is
+    either a vertex of the polygon without the friction constraints 7 to 12 (those are the ratio constraints at
+    ``t = 1``), or a point of one polygon line where two ratios are equal (a quadratic along the line), or a point
+    where three ratios of different wheels are equal (the three lines ``s_i T_i - t mu_i N_i = 0`` concurrent: a
+    cubic in ``t``), or the point ``T_i = N_i = 0`` common to the ratio lines of wheel ``i``. Enumerating these
+    candidates (roots of the cubics on ``[0, 1]`` to machine precision) and keeping the feasible one of least
+    ratio gives ``t*`` exactly. Among the optimal distributions the one of least power is returned (an exact
+    power minimisation over ``X*``); a wheel with ``N_i = T_i = 0`` counts as ratio 0.
+``thesis``
+    The heuristic of 3.4.2 as written, kept for comparison: the unconstrained power minimiser if feasible;
+    if it violates exactly one constraint, the point of that constraint's line closest to it (Euclidean in
+    ``(T1, T2)``; possibly violating others, then ``feasible`` is False); if it violates several, the
+    feasible intersection of a violated line with any other line of least power; none: it reports no solution.
+
+Infeasibility.  By Helly's theorem in the plane, an empty intersection of half-planes contains an empty
+intersection of at most three of them. The result reports a minimal one (every proper subset is feasible),
+found through Farkas certificates: non-negative weights ``l`` with ``sum l_k a_k = 0`` and ``sum l_k c_k < 0``
+for the rows ``a_k . x <= c_k``.
+
+Tolerances.  Rows are scaled to unit normals, so a row's slack is a distance in newtons in the ``(T1, T2)``
+plane; a constraint is met when its slack is at most ``rtol`` times the side's force scale (the largest of the
+loads, ``|My|`` over the side's size, the forces at ``T1 = T2 = 0`` and ``tau_sat / r``).
+
+Singular configurations (B-8, B-9) cannot be parametrised by ``(T1, T2)``; they are flagged ``singular`` and
+left unsolved (NaN forces, ``feasible`` False).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from rover_model.errors import StaticsError
+from rover_model.planar import SINGULAR_RTOL, PlanarSide, affine_solution
+
+__all__ = [
+    "CONSTRAINT_NAMES",
+    "OBJECTIVES",
+    "TorqueDistribution",
+    "torque_distribution",
+    "constraint_label",
+    "torque_saturation_ratio",
+    "slip_ratio",
+    "power_w",
+    "motor_power_weights",
+]
+
+#: Names of the constraints of table 3-1; the thesis's number of ``CONSTRAINT_NAMES[k]`` is ``k + 1``.
+CONSTRAINT_NAMES = (
+    "r*T1<=tau_sat", "r*T1>=-tau_sat", "r*T2<=tau_sat", "r*T2>=-tau_sat", "r*T3<=tau_sat", "r*T3>=-tau_sat",
+    "T1<=mu1*N1", "T1>=-mu1*N1", "T2<=mu2*N2", "T2>=-mu2*N2", "T3<=mu3*N3", "T3>=-mu3*N3",
+    "N1>=0", "N2>=0", "N3>=0",
+)
+#: Objectives of :func:`torque_distribution`.
+OBJECTIVES = ("power", "traction", "thesis")
+#: Default relative feasibility tolerance.
+FEASIBILITY_RTOL = 1e-9
+
+_NC = len(CONSTRAINT_NAMES)
+_CHUNK = 512                     # sides per vectorised block (bounds the memory of the candidate arrays)
+_PARALLEL = 1e-12                # |sin| of the angle between unit normals below which lines are parallel
+_NO_LINE = 1e-12                 # a row whose normal is shorter than this is a constant constraint
+_TRACTION_LINES = np.array([0, 1, 2, 3, 4, 5, 12, 13, 14])   # table 3-1 without the friction rows 7..12
+_PIECES = tuple((i, s) for i in range(3) for s in (1.0, -1.0))  # ratio pieces s T_i / (mu_i N_i)
+_PIECE_PAIRS = tuple(itertools.combinations(range(6), 2))
+_SIGNS3 = tuple(itertools.product((1.0, -1.0), repeat=3))
+# det(U - t V) = sum over row picks (U or V per row) of (-t)^(number of V rows) s^(U rows) det(picked rows).
+_MIXED_FACTORS = {pick: np.array([(-1.0) ** sum(pick) * np.prod([sg[i] for i in range(3) if pick[i] == 0])
+                                  for sg in _SIGNS3]) for pick in itertools.product((0, 1), repeat=3)}
+_TRIPLES = np.array(list(itertools.combinations(range(_NC), 3)))
+_PAIRS = np.array(list(itertools.combinations(range(_NC), 2)))
+
+
+def constraint_label(index: int) -> str:
+    """``"<thesis number>: <name>"`` of constraint ``index`` (0-based) of table 3-1, e.g. ``"13: N1>=0"``."""
+    return f"{index + 1}: {CONSTRAINT_NAMES[index]}"
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueDistribution:
+    """Chosen wheel torques of one side and the forces they give (thesis 3.4).
+
+    Attributes
+    ----------
+    objective : str
+        One of :data:`OBJECTIVES`.
+    feasible : ndarray of bool (...)
+        The returned forces meet every constraint of table 3-1 (for ``power`` and ``traction``: the feasible
+        polygon is not empty).
+    singular : ndarray of bool (...)
+        The configuration is singular (B-8 or B-9) and was not solved.
+    traction_forces_n, normal_forces_n : ndarray (..., 3)
+        ``T_i`` and ``N_i``, N; NaN where no distribution was produced (singular, infeasible, or the ``thesis``
+        heuristic found none).
+    wheel_torques_nm : ndarray (..., 3)
+        ``tau_i = r T_i``, N m; NaN as above.
+    objective_value : ndarray (...)
+        The minimised quantity: ``power_value`` for ``power`` and ``thesis``, ``max_slip_ratio`` for
+        ``traction``; NaN as above.
+    power_value : ndarray (...)
+        ``sum_i w_i tau_i^2``: W with motor weights (:func:`motor_power_weights`), (N m)^2 with the default
+        unit weights.
+    max_slip_ratio : ndarray (...)
+        ``max_i |T_i| / (mu_i N_i)`` (a wheel with ``T_i = N_i = 0`` counts as 0).
+    active_constraints : ndarray of bool (..., 15)
+        Constraints met with equality (within tolerance) by the returned distribution.
+    conflicting_constraints : ndarray of bool (..., 15)
+        Where the polygon is empty: a minimal set of at most three constraints that cannot hold together;
+        all False elsewhere.
+    """
+
+    objective: str
+    feasible: np.ndarray
+    singular: np.ndarray
+    traction_forces_n: np.ndarray
+    normal_forces_n: np.ndarray
+    wheel_torques_nm: np.ndarray
+    objective_value: np.ndarray
+    power_value: np.ndarray
+    max_slip_ratio: np.ndarray
+    active_constraints: np.ndarray
+    conflicting_constraints: np.ndarray
+
+    def conflicts(self, index=()) -> tuple[str, ...]:
+        """Labels (:func:`constraint_label`) of the conflicting constraints of batch entry ``index``."""
+        return tuple(constraint_label(k) for k in np.flatnonzero(self.conflicting_constraints[index]))
+
+    def active(self, index=()) -> tuple[str, ...]:
+        """Labels (:func:`constraint_label`) of the active constraints of batch entry ``index``."""
+        return tuple(constraint_label(k) for k in np.flatnonzero(self.active_constraints[index]))
+
+
+# ---------------------------------------------------------------------------------------------------- helpers
+def _finite(name: str, value) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise StaticsError(f"{name} must be an array of numbers; got {value!r}") from exc
+    if not np.all(np.isfinite(arr)):
+        raise StaticsError(f"{name} must be finite everywhere; it holds NaN or infinite values")
+    return arr
+
+
+def _per_wheel(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    arr = _finite(name, value)
+    try:
+        return np.broadcast_to(arr, shape + (3,))
+    except ValueError as exc:
+        raise StaticsError(f"{name} of shape {arr.shape} does not broadcast to (..., 3) with the batch shape "
+                           f"{shape}") from exc
+
+
+def _cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _quadratic_roots(a2, a1, a0):
+    """Real roots of ``a2 s^2 + a1 s + a0`` (degree may drop), shape (..., 2), NaN where absent."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        disc = a1 * a1 - 4.0 * a2 * a0
+        sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+        q = -0.5 * (a1 + np.where(a1 >= 0.0, sq, -sq))
+        r1 = q / a2
+        r2 = a0 / q
+        lin = -a0 / a1                       # a2 == 0: one root
+        r1 = np.where(a2 == 0.0, lin, r1)
+        r2 = np.where(a2 == 0.0, np.nan, r2)
+    roots = np.stack([r1, r2], axis=-1)
+    return np.where(np.isfinite(roots), roots, np.nan)
+
+
+def _cubic_roots_unit(d0, d1, d2, d3, hi: float = 1.0, iterations: int = 12):
+    """Real roots in ``[0, hi]`` of ``d0 + d1 t + d2 t^2 + d3 t^3`` (any degree), shape (..., 5), NaN where absent.
+
+    The critical points split ``[0, hi]`` into at most three monotone pieces; a sign change on a piece is
+    refined by Newton steps safeguarded by bisection. The critical points themselves are returned too when the
+    polynomial nearly vanishes there (double roots).
+    """
+    crit = _quadratic_roots(3.0 * d3, 2.0 * d2, d1)
+    crit = np.where((crit > 0.0) & (crit < hi), crit, hi)
+    crit = np.sort(crit, axis=-1)
+    zero = np.zeros_like(d0)
+    lo = np.stack([zero, crit[..., 0], crit[..., 1]], axis=-1)
+    up = np.stack([crit[..., 0], crit[..., 1], zero + hi], axis=-1)
+    c0, c1, c2, c3 = (c[..., None] for c in (d0, d1, d2, d3))
+    flo = ((c3 * lo + c2) * lo + c1) * lo + c0
+    fup = ((c3 * up + c2) * up + c1) * up + c0
+    has = (flo * fup <= 0.0) & (up >= lo)
+    x = 0.5 * (lo + up)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(iterations):
+            fx = ((c3 * x + c2) * x + c1) * x + c0
+            same = np.sign(fx) == np.sign(flo)
+            lo = np.where(same, x, lo)
+            flo = np.where(same, fx, flo)
+            up = np.where(same, up, x)
+            step = x - fx / ((3.0 * c3 * x + 2.0 * c2) * x + c1)
+            inside = (step >= lo) & (step <= up)
+            x = np.where(inside, step, 0.5 * (lo + up))
+    roots = np.where(has, x, np.nan)
+    size = np.abs(d0) + np.abs(d1) + np.abs(d2) + np.abs(d3)
+    at_crit = ((c3 * crit + c2) * crit + c1) * crit + c0
+    double = np.where((np.abs(at_crit) <= 1e-12 * size[..., None]) & (crit < hi), crit, np.nan)
+    return np.concatenate([roots, double], axis=-1)
+
+
+class _Side:
+    """Constraint rows and affine maps of a block of ``b`` sides (batch first)."""
+
+    def __init__(self, matrix, offset, mu, tau_lim_n, w_t, tol):
+        b = offset.shape[0]
+        self.b = b
+        self.mu, self.w, self.tol = mu, w_t, tol
+        e_t = np.zeros((b, 3, 2))
+        e_t[:, 0, 0] = 1.0
+        e_t[:, 1, 1] = 1.0
+        e_t[:, 2] = matrix[:, 0]
+        f_t = np.zeros((b, 3))
+        f_t[:, 2] = offset[:, 0]
+        self.e_t, self.f_t = e_t, f_t
+        self.e_n, self.f_n = matrix[:, 1:], offset[:, 1:]
+        a = np.empty((b, _NC, 2))
+        c = np.empty((b, _NC))
+        for i in range(3):
+            a[:, 2 * i] = e_t[:, i]
+            c[:, 2 * i] = tau_lim_n[:, i] - f_t[:, i]
+            a[:, 2 * i + 1] = -e_t[:, i]
+            c[:, 2 * i + 1] = tau_lim_n[:, i] + f_t[:, i]
+            m = mu[:, i, None]
+            a[:, 6 + 2 * i] = e_t[:, i] - m * self.e_n[:, i]
+            c[:, 6 + 2 * i] = mu[:, i] * self.f_n[:, i] - f_t[:, i]
+            a[:, 7 + 2 * i] = -e_t[:, i] - m * self.e_n[:, i]
+            c[:, 7 + 2 * i] = mu[:, i] * self.f_n[:, i] + f_t[:, i]
+            a[:, 12 + i] = -self.e_n[:, i]
+            c[:, 12 + i] = self.f_n[:, i]
+        self.a, self.c, self.line = _normalise(a, c)
+
+    def take(self, idx) -> "_Side":
+        """The sides ``idx`` of the block."""
+        out = object.__new__(_Side)
+        out.__dict__.update({k: (v[idx] if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()})
+        out.b = len(np.arange(self.b)[idx])
+        return out
+
+    def forces(self, x):
+        """Traction and normal forces (..., K, 3) at points ``x`` (b, K, 2)."""
+        x0, x1 = x[..., 0, None], x[..., 1, None]
+        t = x0 * self.e_t[:, None, :, 0] + x1 * self.e_t[:, None, :, 1] + self.f_t[:, None, :]
+        n = x0 * self.e_n[:, None, :, 0] + x1 * self.e_n[:, None, :, 1] + self.f_n[:, None, :]
+        return t, n
+
+    def power(self, x):
+        """``sum_i w_i T_i^2`` at points ``x`` (b, K, 2): (b, K)."""
+        x0, x1 = x[..., 0], x[..., 1]
+        t3 = x0 * self.e_t[:, 2, 0, None] + x1 * self.e_t[:, 2, 1, None] + self.f_t[:, 2, None]
+        return self.w[:, 0, None] * x0 * x0 + self.w[:, 1, None] * x1 * x1 + self.w[:, 2, None] * t3 * t3
+
+    def ratio(self, x):
+        """Largest slip ratio at ``x`` (b, K, 2): (b, K) (see :func:`_ratio`)."""
+        x0, x1 = x[..., 0], x[..., 1]
+        tol = self.tol[:, None]
+        out = np.zeros(x0.shape)
+        for i in range(3):
+            t = np.abs(x0 * self.e_t[:, i, 0, None] + x1 * self.e_t[:, i, 1, None] + self.f_t[:, i, None])
+            n = x0 * self.e_n[:, i, 0, None] + x1 * self.e_n[:, i, 1, None] + self.f_n[:, i, None]
+            np.maximum(out, _ratio(t, n, self.mu[:, i, None], tol), out=out)
+        return out
+
+
+def _ratio(t_abs, n, mu, tol):
+    """``|T| / (mu N)``; an unloaded wheel (``N <= tol``) counts 0 if ``|T| <= (1 + mu) tol`` (all that the
+    feasibility tolerance allows there), inf otherwise."""
+    loaded = n > tol
+    r = np.divide(t_abs, mu * n, out=np.zeros(np.broadcast_shapes(t_abs.shape, n.shape)), where=loaded)
+    r[~loaded & (t_abs > (1.0 + mu) * tol)] = np.inf
+    return r
+
+
+def _normalise(a, c):
+    norm = np.sqrt(np.sum(a * a, axis=-1))
+    line = norm > _NO_LINE
+    safe = np.where(line, norm, 1.0)
+    a = np.where(line[..., None], a / safe[..., None], 0.0)
+    c = c / safe
+    return a, c, line
+
+
+def _slack(a, c, x):
+    """``a_k . x - c_k`` for rows (b, R, 2), (b, R) and points (b, K, 2): (b, K, R)."""
+    return x[..., 0, None] * a[:, None, :, 0] + x[..., 1, None] * a[:, None, :, 1] - c[:, None, :]
+
+
+def _feasible_points(a, c, tol, x, valid):
+    """Points (b, K, 2) meeting every row (b, R, 2), (b, R) within ``tol`` (b,), and ``valid`` (b, K)."""
+    x0, x1 = x[..., 0], x[..., 1]
+    ok = valid & np.isfinite(x0) & np.isfinite(x1)
+    bound = c + tol[:, None]
+    with np.errstate(invalid="ignore"):
+        for r in range(a.shape[1]):
+            ok &= x0 * a[:, r, 0, None] + x1 * a[:, r, 1, None] <= bound[:, r, None]
+    return ok
+
+
+def _vertices(a, c, line, pairs):
+    """Intersections of the row pairs ``pairs`` (P, 2): points (b, P, 2) and validity (b, P)."""
+    aj, ak = a[:, pairs[:, 0]], a[:, pairs[:, 1]]
+    cj, ck = c[:, pairs[:, 0]], c[:, pairs[:, 1]]
+    det = _cross(aj, ak)
+    valid = line[:, pairs[:, 0]] & line[:, pairs[:, 1]] & (np.abs(det) > _PARALLEL)
+    safe = np.where(valid, det, 1.0)
+    x = np.stack([(cj * ak[..., 1] - ck * aj[..., 1]) / safe, (aj[..., 0] * ck - ak[..., 0] * cj) / safe], axis=-1)
+    return x, valid
+
+
+def _quadratic_form(side: _Side):
+    """``Q`` (b, 2, 2) and ``p`` (b, 2) of ``sum w T^2 = x'Qx + 2 p.x + const``."""
+    q = np.einsum("bi,bid,bie->bde", side.w, side.e_t, side.e_t)
+    p = np.einsum("bi,bi,bid->bd", side.w, side.f_t, side.e_t)
+    return q, p
+
+
+def _unconstrained(q, p):
+    det = q[:, 0, 0] * q[:, 1, 1] - q[:, 0, 1] * q[:, 1, 0]
+    return -np.stack([q[:, 1, 1] * p[:, 0] - q[:, 0, 1] * p[:, 1], q[:, 0, 0] * p[:, 1] - q[:, 1, 0] * p[:, 0]],
+                     axis=-1) / det[:, None]
+
+
+def _power_candidates(side: _Side, a, c, line):
+    """Unconstrained minimiser, minimiser on each line and every vertex of the rows (a, c): (b, K, 2), (b, K)."""
+    q, p = _quadratic_form(side)
+    xu = _unconstrained(q, p)[:, None, :]
+    x0 = c[..., None] * a
+    d = np.stack([-a[..., 1], a[..., 0]], axis=-1)
+    qd = np.einsum("bde,bre->brd", q, d)
+    qx = np.einsum("bde,bre->brd", q, x0) + p[:, None, :]
+    den = np.sum(d * qd, axis=-1)
+    s = -np.sum(d * qx, axis=-1) / np.where(line, den, 1.0)
+    xl = x0 + s[..., None] * d
+    pairs = np.array(list(itertools.combinations(range(a.shape[1]), 2)))
+    xv, vv = _vertices(a, c, line, pairs)
+    x = np.concatenate([xu, xl, xv], axis=1)
+    valid = np.concatenate([np.ones((side.b, 1), dtype=bool), line, vv], axis=1)
+    return x, valid
+
+
+def _best(x, valid_feasible, cost):
+    """The feasible candidate of least cost: point (b, 2), found (b,), cost (b,)."""
+    cost = np.where(valid_feasible, cost, np.inf)
+    k = np.argmin(cost, axis=1)
+    rows = np.arange(x.shape[0])
+    return x[rows, k], np.isfinite(cost[rows, k]), cost[rows, k]
+
+
+def _power_optimum(side: _Side, a, c, line):
+    x, valid = _power_candidates(side, a, c, line)
+    feas = _feasible_points(a, c, side.tol, x, valid)
+    return _best(x, feas, side.power(x))
+
+
+def _piece_rows(side: _Side, t):
+    """Rows ``s T_i - t mu_i N_i <= 0`` of the six ratio pieces at level ``t`` (b,): (b, 6, 2), (b, 6)."""
+    a = np.empty((side.b, 6, 2))
+    c = np.empty((side.b, 6))
+    for j, (i, s) in enumerate(_PIECES):
+        m = (t * side.mu[:, i])
+        a[:, j] = s * side.e_t[:, i] - m[:, None] * side.e_n[:, i]
+        c[:, j] = -(s * side.f_t[:, i] - m * side.f_n[:, i])
+    return a, c
+
+
+def _traction_candidates(side: _Side):
+    """Candidate points of the min-max slip ratio (module docstring): (b, K, 2), (b, K)."""
+    a, c, line = side.a[:, _TRACTION_LINES], side.c[:, _TRACTION_LINES], side.line[:, _TRACTION_LINES]
+    pts, oks = [], []
+    # Vertices of the polygon without the friction rows.
+    pairs = np.array(list(itertools.combinations(range(len(_TRACTION_LINES)), 2)))
+    xv, vv = _vertices(a, c, line, pairs)
+    pts.append(xv)
+    oks.append(vv)
+    # Along each polygon line, points where two pieces are equal.
+    x0 = c[..., None] * a                                              # (b, L, 2)
+    d = np.stack([-a[..., 1], a[..., 0]], axis=-1)
+    num_g = np.stack([s * side.e_t[:, i] for i, s in _PIECES], axis=1)   # (b, 6, 2)
+    num_c = np.stack([s * side.f_t[:, i] for i, s in _PIECES], axis=1)   # (b, 6)
+    den_g = np.stack([side.mu[:, i, None] * side.e_n[:, i] for i, _ in _PIECES], axis=1)
+    den_c = np.stack([side.mu[:, i] * side.f_n[:, i] for i, _ in _PIECES], axis=1)
+    def dot(p, g):                                                     # (b, L, 2) . (b, 6, 2) -> (b, L, 6)
+        return p[..., 0, None] * g[:, None, :, 0] + p[..., 1, None] * g[:, None, :, 1]
+
+    alpha = dot(x0, num_g) + num_c[:, None, :]                        # (b, L, 6)
+    beta = dot(d, num_g)
+    gamma = dot(x0, den_g) + den_c[:, None, :]
+    delta = dot(d, den_g)
+    j, l = np.array(_PIECE_PAIRS).T
+    a2 = beta[..., j] * delta[..., l] - beta[..., l] * delta[..., j]
+    a1 = alpha[..., j] * delta[..., l] + beta[..., j] * gamma[..., l] - alpha[..., l] * delta[..., j] \
+        - beta[..., l] * gamma[..., j]
+    a0 = alpha[..., j] * gamma[..., l] - alpha[..., l] * gamma[..., j]
+    s = _quadratic_roots(a2, a1, a0)                                    # (b, L, 15, 2)
+    xs = x0[:, :, None, None, :] + s[..., None] * d[:, :, None, None, :]
+    pts.append(xs.reshape(side.b, -1, 2))
+    oks.append((np.isfinite(s) & line[:, :, None, None]).reshape(side.b, -1))
+    # Three pieces of different wheels equal: det(U - t V) = 0 for the rows U_i = s_i (e_t, f_t), V_i = mu_i (e_n, f_n).
+    u = np.concatenate([side.e_t, side.f_t[..., None]], axis=-1)        # (b, 3, 3)
+    v = side.mu[..., None] * np.concatenate([side.e_n, side.f_n[..., None]], axis=-1)
+
+    def det3(r0, r1, r2):
+        return np.sum(r0 * np.cross(r1, r2), axis=-1)
+
+    coef = np.zeros((4, side.b, len(_SIGNS3)))                      # cubic coefficients per sign choice
+    for pick in itertools.product((0, 1), repeat=3):                    # 0: U row, 1: V row
+        value = det3(*(u[:, i] if pick[i] == 0 else v[:, i] for i in range(3)))
+        coef[sum(pick)] += value[:, None] * _MIXED_FACTORS[pick][None, :]
+    roots = _cubic_roots_unit(coef[0], coef[1], coef[2], coef[3], hi=1.0 + 1e-9)           # (b, 8, 5)
+    sg = np.array(_SIGNS3)[None, :, None, :, None]                                          # (1, 8, 1, 3, 1)
+    nrm = sg * u[:, None, None, :, :2] - roots[..., None, None] * v[:, None, None, :, :2]   # (b, 8, 5, 3, 2)
+    cst = sg[..., 0] * u[:, None, None, :, 2] - roots[..., None] * v[:, None, None, :, 2]   # (b, 8, 5, 3)
+    # The common point of the three (concurrent) lines, by least squares on their unit normals.
+    nn = np.sqrt(np.sum(nrm * nrm, axis=-1))
+    safe = np.where(nn > 0.0, nn, 1.0)
+    un, uc = nrm / safe[..., None], cst / safe
+    g00 = np.sum(un[..., 0] ** 2, axis=-1)
+    g01 = np.sum(un[..., 0] * un[..., 1], axis=-1)
+    g11 = np.sum(un[..., 1] ** 2, axis=-1)
+    r0 = -np.sum(un[..., 0] * uc, axis=-1)
+    r1 = -np.sum(un[..., 1] * uc, axis=-1)
+    det = g00 * g11 - g01 * g01
+    good = det > _PARALLEL
+    det = np.where(good, det, 1.0)
+    pts.append(np.stack([(g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det], axis=-1).reshape(side.b, -1, 2))
+    oks.append((np.isfinite(roots) & good).reshape(side.b, -1))
+    # The common point T_i = N_i = 0 of the ratio lines of wheel i.
+    for i in range(3):
+        aa = np.stack([side.e_t[:, i], side.e_n[:, i]], axis=1)
+        cc = np.stack([-side.f_t[:, i], -side.f_n[:, i]], axis=1)
+        aa, cc, ll = _normalise(aa, cc)
+        xp, vp = _vertices(aa, cc, ll, np.array([[0, 1]]))
+        pts.append(xp)
+        oks.append(vp)
+    return np.concatenate(pts, axis=1), np.concatenate(oks, axis=1)
+
+
+def _isolated(a, c, line, tol, x):
+    """Whether ``x`` (b, 2) is the only point of the rows (a, c): its active normals positively span the plane."""
+    slack = _slack(a, c, x[:, None, :])[:, 0]
+    active = line & (np.abs(slack) <= tol[:, None])
+    angle = np.where(active, np.arctan2(a[..., 1], a[..., 0]), np.inf)
+    angle = np.sort(angle, axis=1)
+    count = active.sum(axis=1)
+    rows = np.arange(x.shape[0])
+    first = angle[:, 0]
+    last = angle[rows, np.maximum(count - 1, 0)]
+    with np.errstate(invalid="ignore"):
+        gaps = np.where(np.isfinite(angle[:, 1:]), np.diff(angle, axis=1), -np.inf)
+        widest = np.maximum(np.max(gaps, axis=1, initial=-np.inf), first + 2.0 * np.pi - last)
+    return (count >= 3) & (widest < np.pi - 1e-9)
+
+
+def _traction_optimum(side: _Side, x_power, found_power):
+    x, valid = _traction_candidates(side)
+    x = np.concatenate([x, x_power[:, None, :]], axis=1)
+    valid = np.concatenate([valid, found_power[:, None]], axis=1)
+    feas = _feasible_points(side.a, side.c, side.tol, x, valid)
+    xt, found, t_best = _best(x, feas, side.ratio(x))
+    # Least power among the distributions of least ratio: the power optimum over the polygon cut at t*,
+    # computed where the optimal set is more than the point found.
+    level = np.where(found, t_best, 1.0)
+    pa, pc = _piece_rows(side, level)
+    pa, pc, pl = _normalise(pa, pc)
+    a = np.concatenate([side.a, pa], axis=1)
+    c = np.concatenate([side.c, pc], axis=1)
+    line = np.concatenate([side.line, pl], axis=1)
+    todo = np.flatnonzero(found & ~_isolated(a, c, line, side.tol, np.where(found[:, None], xt, 0.0)))
+    if todo.size:
+        sub = side.take(todo)
+        pa, pc = _piece_rows(sub, level[todo] * (1.0 + 1e-9) + 1e-12)
+        pa, pc, pl = _normalise(pa, pc)
+        xr, found_r, _ = _power_optimum(sub, np.concatenate([sub.a, pa], axis=1),
+                                        np.concatenate([sub.c, pc], axis=1), np.concatenate([sub.line, pl], axis=1))
+        xt = xt.copy()
+        xt[todo[found_r]] = xr[found_r]
+    return xt, found
+
+
+def _thesis_heuristic(side: _Side):
+    """Thesis 3.4.2: returns the point (b, 2) and whether the heuristic produced one (b,)."""
+    q, p = _quadratic_form(side)
+    xu = _unconstrained(q, p)
+    slack = _slack(side.a, side.c, xu[:, None, :])[:, 0]                 # (b, 15)
+    violated = slack > side.tol[:, None]
+    nviol = violated.sum(axis=1)
+    # One violated constraint: closest point of its line (Euclidean).
+    k1 = np.argmax(violated, axis=1)
+    rows = np.arange(side.b)
+    a1, s1 = side.a[rows, k1], slack[rows, k1]
+    x_one = xu - s1[:, None] * a1
+    one_ok = side.line[rows, k1]
+    # Several: intersections of a violated line with any other line; the feasible one of least power.
+    xv, vv = _vertices(side.a, side.c, side.line, _PAIRS)
+    touches = violated[:, _PAIRS[:, 0]] | violated[:, _PAIRS[:, 1]]
+    feas = _feasible_points(side.a, side.c, side.tol, xv, vv & touches)
+    x_many, found_many, _ = _best(xv, feas, side.power(xv))
+    x = np.where((nviol == 0)[:, None], xu, np.where((nviol == 1)[:, None], x_one, x_many))
+    produced = (nviol == 0) | ((nviol == 1) & one_ok) | ((nviol >= 2) & found_many)
+    return x, produced
+
+
+def _conflicts(side: _Side):
+    """A minimal infeasible subset (b, 15) of each side's rows (Farkas certificates)."""
+    a, c, line, tol = side.a, side.c, side.line, side.tol
+    b = side.b
+    out = np.zeros((b, _NC), dtype=bool)
+    # Singletons: constant rows 0 <= c with c < 0.
+    v1 = np.where(line, np.inf, c)
+    # Pairs of opposite parallel rows: certificate (c_j + c_k) / 2.
+    aj, ak = a[:, _PAIRS[:, 0]], a[:, _PAIRS[:, 1]]
+    opposite = (line[:, _PAIRS[:, 0]] & line[:, _PAIRS[:, 1]] & (np.abs(_cross(aj, ak)) <= _PARALLEL)
+                & (np.sum(aj * ak, axis=-1) < 0.0))
+    v2 = np.where(opposite, 0.5 * (c[:, _PAIRS[:, 0]] + c[:, _PAIRS[:, 1]]), np.inf)
+    # Triples whose normals positively span the plane: weights proportional to the opposite cross products.
+    t0, t1, t2 = _TRIPLES.T
+    lam = np.stack([_cross(a[:, t1], a[:, t2]), _cross(a[:, t2], a[:, t0]), _cross(a[:, t0], a[:, t1])], axis=-1)
+    lam = np.where(np.sum(lam, axis=-1, keepdims=True) < 0.0, -lam, lam)
+    total = np.sum(lam, axis=-1)
+    spans = np.all(lam > _PARALLEL, axis=-1) & line[:, t0] & line[:, t1] & line[:, t2]
+    certificate = np.sum(lam * np.stack([c[:, t0], c[:, t1], c[:, t2]], axis=-1), axis=-1) / np.where(spans, total, 1.0)
+    v3 = np.where(spans, certificate, np.inf)
+    best1, best2, best3 = np.argmin(v1, axis=1), np.argmin(v2, axis=1), np.argmin(v3, axis=1)
+    rows = np.arange(b)
+    m1, m2, m3 = v1[rows, best1], v2[rows, best2], v3[rows, best3]
+    use1 = m1 < -tol
+    use2 = ~use1 & (m2 < -tol)
+    use3 = ~use1 & ~use2 & (m3 < -tol)
+    rest = ~(use1 | use2 | use3)                 # borderline: the most negative certificate of any size
+    pick = np.argmin(np.stack([m1, m2, m3], axis=1), axis=1)
+    use1 |= rest & (pick == 0)
+    use2 |= rest & (pick == 1)
+    use3 |= rest & (pick == 2)
+    out[rows[use1], best1[use1]] = True
+    for col in range(2):
+        out[rows[use2], _PAIRS[best2[use2], col]] = True
+    for col in range(3):
+        out[rows[use3], _TRIPLES[best3[use3], col]] = True
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------- public
+def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, mu, tau_sat_nm,
+                        objective: str = "power", power_weights_w_per_nm2=None,
+                        rtol: float = FEASIBILITY_RTOL, singular_rtol: float = SINGULAR_RTOL) -> TorqueDistribution:
+    """Wheel torques of one side that balance the body load and meet table 3-1 (thesis 3.4).
+
+    Parameters
+    ----------
+    side : PlanarSide
+    force_x_n, force_z_n, moment_y_nm : array_like (...)
+        Body load on the rocker (:mod:`rover_model.planar`): force along x'' and z'' (negative under gravity),
+        N, and moment about +y'' (nose-down positive), N m.
+    mu : array_like, broadcastable to (..., 3)
+        Friction coefficient under each wheel (> 0).
+    tau_sat_nm : array_like, broadcastable to (..., 3)
+        Saturation torque of each wheel motor at the wheel, N m (finite, > 0).
+    objective : {'power', 'traction', 'thesis'}, optional
+        See the module docstring.
+    power_weights_w_per_nm2 : array_like, broadcastable to (..., 3), optional
+        Weights ``w_i`` of ``sum_i w_i tau_i^2`` (> 0), W/(N m)^2; :func:`motor_power_weights` gives the
+        winding-power weights of 3-41. Default: 1 for every wheel.
+    rtol : float, optional
+        Feasibility tolerance relative to the side's force scale.
+    singular_rtol : float, optional
+        Singularity tolerance of :func:`rover_model.planar.affine_solution`.
+
+    Returns
+    -------
+    TorqueDistribution
+
+    Raises
+    ------
+    StaticsError
+        For an unknown objective, non-finite or non-broadcasting inputs, non-positive ``mu``, ``tau_sat_nm`` or
+        weights, or bad tolerances.
+    """
+    if objective not in OBJECTIVES:
+        raise StaticsError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+    if not (np.isfinite(rtol) and rtol >= 0.0):
+        raise StaticsError(f"rtol must be a finite number >= 0; got {rtol!r}")
+    aff = affine_solution(side, force_x_n, force_z_n, moment_y_nm, singular_rtol=singular_rtol,
+                          raise_on_singular=False)
+    shape = aff.singular.shape
+    fx, fz, my = (np.broadcast_to(_finite(n, v), shape) for n, v in
+                  (("force_x_n", force_x_n), ("force_z_n", force_z_n), ("moment_y_nm", moment_y_nm)))
+    mu_a = _per_wheel("mu", mu, shape)
+    tau_a = _per_wheel("tau_sat_nm", tau_sat_nm, shape)
+    if np.any(mu_a <= 0.0):
+        raise StaticsError("mu must be > 0 under every wheel")
+    if np.any(tau_a <= 0.0):
+        raise StaticsError("tau_sat_nm must be > 0 for every wheel")
+    if power_weights_w_per_nm2 is None:
+        w_a = np.ones(shape + (3,))
+    else:
+        w_a = _per_wheel("power_weights_w_per_nm2", power_weights_w_per_nm2, shape)
+        if np.any(w_a <= 0.0):
+            raise StaticsError("power_weights_w_per_nm2 must be > 0 for every wheel")
+    bsize = int(np.prod(shape, dtype=int))
+
+    def flat(arr, tail=()):
+        return np.ascontiguousarray(np.broadcast_to(arr, shape + tail), dtype=float).reshape((bsize,) + tail)
+
+    singular = aff.singular.reshape(bsize)
+    matrix = np.where(singular[:, None, None], 0.0, aff.matrix.reshape(bsize, 4, 2))
+    offset = np.where(singular[:, None], 0.0, aff.offset.reshape(bsize, 4))
+    radius = flat(side.wheel_radius_m)
+    length = flat(side.length_scale_m)
+    fx, fz, my = flat(fx), flat(fz), flat(my)
+    mu_f, tau_f, w_f = flat(mu_a, (3,)), flat(tau_a, (3,)), flat(w_a, (3,))
+    tau_lim = tau_f / radius[:, None]
+    scale = np.maximum.reduce([np.abs(fx), np.abs(fz), np.abs(my) / np.maximum(length, 1e-300),
+                               np.max(np.abs(offset), axis=1), np.min(tau_lim, axis=1)])
+    tol = rtol * np.where(scale > 0.0, scale, 1.0)
+    w_t = w_f * radius[:, None] ** 2                  # weights of T^2
+
+    x_out = np.full((bsize, 2), np.nan)
+    feasible = np.zeros(bsize, dtype=bool)
+    produced = np.zeros(bsize, dtype=bool)
+    conflicting = np.zeros((bsize, _NC), dtype=bool)
+    for start in range(0, bsize, _CHUNK):
+        sl = slice(start, min(start + _CHUNK, bsize))
+        blk = _Side(matrix[sl], offset[sl], mu_f[sl], tau_lim[sl], w_t[sl], tol[sl])
+        xp, found, _ = _power_optimum(blk, blk.a, blk.c, blk.line)
+        found &= ~singular[sl]
+        if objective == "power":
+            x, made = xp, found
+        elif objective == "traction":
+            x, made = _traction_optimum(blk, xp, found)
+            made &= found
+        else:
+            x, made = _thesis_heuristic(blk)
+            made &= ~singular[sl]
+        x_out[sl] = np.where(made[:, None], x, np.nan)
+        produced[sl] = made
+        infeasible = ~found & ~singular[sl]
+        if np.any(infeasible):
+            idx = np.flatnonzero(infeasible)
+            sub = _Side(matrix[sl][idx], offset[sl][idx], mu_f[sl][idx], tau_lim[sl][idx], w_t[sl][idx],
+                        tol[sl][idx])
+            conflicting[start + idx] = _conflicts(sub)
+        feasible[sl] = made & _feasible_points(blk.a, blk.c, blk.tol, np.where(made[:, None], x, 0.0)[:, None, :],
+                                               made[:, None])[:, 0]
+
+    # Forces and measures at the chosen points.
+    t12 = x_out
+    y = np.einsum("bij,bj->bi", matrix, np.where(produced[:, None], t12, 0.0)) + offset
+    traction = np.concatenate([t12, y[:, :1]], axis=1)
+    normal = y[:, 1:]
+    traction = np.where(produced[:, None], traction, np.nan)
+    normal = np.where(produced[:, None], normal, np.nan)
+    torques = traction * radius[:, None]
+    power = np.sum(w_f * torques ** 2, axis=1)
+    with np.errstate(invalid="ignore"):
+        ratio = _ratio(np.abs(np.where(produced[:, None], traction, 0.0)), np.where(produced[:, None], normal, 1.0),
+                       mu_f, tol[:, None])
+    max_ratio = np.where(produced, np.max(ratio, axis=1), np.nan)
+    active = np.zeros((bsize, _NC), dtype=bool)
+    for start in range(0, bsize, _CHUNK):
+        sl = slice(start, min(start + _CHUNK, bsize))
+        blk = _Side(matrix[sl], offset[sl], mu_f[sl], tau_lim[sl], w_t[sl], tol[sl])
+        with np.errstate(invalid="ignore"):
+            sl_slack = _slack(blk.a, blk.c, np.where(produced[sl, None], x_out[sl], 0.0)[:, None, :])[:, 0]
+        active[sl] = (np.abs(sl_slack) <= blk.tol[:, None]) & produced[sl, None]
+    value = power if objective != "traction" else max_ratio
+    value = np.where(produced, value, np.nan)
+    power = np.where(produced, power, np.nan)
+
+    def shaped(arr, tail=()):
+        return arr.reshape(shape + tail)
+
+    return TorqueDistribution(
+        objective=objective,
+        feasible=shaped(feasible),
+        singular=shaped(singular),
+        traction_forces_n=shaped(traction, (3,)),
+        normal_forces_n=shaped(normal, (3,)),
+        wheel_torques_nm=shaped(torques, (3,)),
+        objective_value=shaped(value),
+        power_value=shaped(power),
+        max_slip_ratio=shaped(max_ratio),
+        active_constraints=shaped(active, (_NC,)),
+        conflicting_constraints=shaped(conflicting, (_NC,)),
+    )
+
+
+# ---------------------------------------------------------------------------------------------------- measures
+def torque_saturation_ratio(torques_nm, tau_sat_nm) -> np.ndarray:
+    """Torque saturation ratio ``|tau_i| / tau_sat`` (thesis 3-47).
+
+    Parameters
+    ----------
+    torques_nm : array_like (...)
+        Wheel torques, N m.
+    tau_sat_nm : array_like, broadcastable with ``torques_nm``
+        Saturation torques, N m (finite, > 0).
+
+    Returns
+    -------
+    ndarray
+        Dimensionless; above 1 the motor cannot deliver the torque.
+    """
+    tau = _finite("torques_nm", torques_nm)
+    sat = _finite("tau_sat_nm", tau_sat_nm)
+    if np.any(sat <= 0.0):
+        raise StaticsError("tau_sat_nm must be > 0")
+    return np.abs(tau) / sat
+
+
+def slip_ratio(traction_forces_n, normal_forces_n, mu) -> np.ndarray:
+    """Slip ratio ``S_i = (T_i / N_i) / mu_i`` (thesis 3-48), signed like ``T_i``.
+
+    ``|S_i| <= 1`` means the wheel can hold its traction; ``|S_i| = 1`` is the slip limit. An unloaded wheel
+    (``N_i = 0``) has ``S_i = 0`` if it carries no traction and ``+-inf`` (the sign of ``T_i``) otherwise.
+
+    Parameters
+    ----------
+    traction_forces_n, normal_forces_n : array_like (broadcastable)
+        ``T_i`` and ``N_i``, N (``N_i >= 0``).
+    mu : array_like (broadcastable)
+        Friction coefficients (> 0).
+
+    Returns
+    -------
+    ndarray
+
+    Raises
+    ------
+    StaticsError
+        For non-finite inputs, a negative normal force (the ground cannot pull) or ``mu <= 0``.
+    """
+    t = _finite("traction_forces_n", traction_forces_n)
+    n = _finite("normal_forces_n", normal_forces_n)
+    m = _finite("mu", mu)
+    if np.any(n < 0.0):
+        raise StaticsError("normal_forces_n must be >= 0 (a negative normal force would pull the wheel down)")
+    if np.any(m <= 0.0):
+        raise StaticsError("mu must be > 0")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = t / (m * n)
+    return np.where(n > 0.0, s, np.where(t == 0.0, 0.0, np.copysign(np.inf, t)))
+
+
+def motor_power_weights(resistance_ohm, gear_ratio, torque_constant_nm_per_a) -> np.ndarray:
+    """Weights ``w_i = R_i / (n_i k_i)^2`` such that ``sum_i w_i tau_i^2`` is the winding power (3-38 to 3-41).
+
+    Parameters
+    ----------
+    resistance_ohm, gear_ratio, torque_constant_nm_per_a : array_like (broadcastable)
+        Winding resistance ``R`` (ohm), gear ratio ``n`` (motor turns per wheel turn) and motor torque constant
+        ``k`` at the motor shaft (N m/A), all > 0.
+
+    Returns
+    -------
+    ndarray
+        W/(N m)^2. (3-41 prints ``R / (r k^2)``; with 3-39 and 3-40 the gear ratio enters squared.)
+    """
+    r = _finite("resistance_ohm", resistance_ohm)
+    n = _finite("gear_ratio", gear_ratio)
+    k = _finite("torque_constant_nm_per_a", torque_constant_nm_per_a)
+    if np.any(r <= 0.0) or np.any(n <= 0.0) or np.any(k <= 0.0):
+        raise StaticsError("resistance_ohm, gear_ratio and torque_constant_nm_per_a must be > 0")
+    return r / (n * k) ** 2
+
+
+def power_w(torques_nm, resistance_ohm, gear_ratio, torque_constant_nm_per_a) -> np.ndarray:
+    """Winding power of the wheel motors, ``sum_i R_i (tau_i / (n_i k_i))^2`` (thesis 3-38 to 3-41).
+
+    Parameters
+    ----------
+    torques_nm : array_like (..., W)
+        Wheel (gearhead output) torques, N m; summed over the last axis.
+    resistance_ohm, gear_ratio, torque_constant_nm_per_a : array_like, broadcastable to (..., W)
+        Per-wheel motor constants (see :func:`motor_power_weights`).
+
+    Returns
+    -------
+    ndarray (...)
+        W.
+    """
+    tau = _finite("torques_nm", torques_nm)
+    if tau.ndim == 0:
+        raise StaticsError("torques_nm must have a wheel axis (shape (..., W))")
+    return np.sum(motor_power_weights(resistance_ohm, gear_ratio, torque_constant_nm_per_a) * tau ** 2, axis=-1)

@@ -1,0 +1,524 @@
+r"""Fuzzy logic traction controller of thesis section 4.4, with the centroid of appendix C.
+
+The controller tracks the desired wheel speeds while limiting slip.  It does
+not compute torques but torque *changes*, like an integral controller: each
+control period every wheel torque becomes ``previous + delta``, saturated to
+``+-max_torque_nm``.  A wheel turning too fast is probably slipping: its
+torque is reduced and the other wheels of its side are driven so as to load
+it (heuristics of section 4.3.4).  Figures 4-9 to 4-11 are missing from the
+available text; the readings below are the ones implemented.
+
+Measurements
+------------
+For wheel ``i`` the input is the normalised speed error
+
+.. math:: x_i = (\omega_i - \omega_{d,i}) / \omega_0,
+
+measured minus desired, so ``x > 0`` means too fast.  Five measurement
+probability distribution functions (MPDFs) of ``x`` are spaced one ``omega_0``
+apart and sum to 1 everywhere:
+
+* SB (slipping backwards): left shoulder, 1 for ``x <= -2``, 0 for ``x >= -1``;
+* SL (too slow): triangle with peak at ``x = -1``, support ``[-2, 0]``;
+* ZR (correct speed): triangle with peak at 0, support ``[-1, 1]``;
+* FA (too fast): triangle with peak at 1, support ``[0, 2]``;
+* SF (slipping forward): right shoulder, 0 for ``x <= 1``, 1 for ``x >= 2``.
+
+Tables 4-1 and 4-2 label SL as ``NG`` and FA as ``PS`` (negative, positive
+speed error); the mapping is ``NG -> SL`` and ``PS -> FA`` (this measurement
+``PS`` is unrelated to the command set PS).
+
+Commands
+--------
+Seven command probability distribution functions (CPDFs) NB, N, NS, Z, PS, P,
+PB are triangles of base ``2 tau_0`` with peaks at -3, -2, -1, 0, 1, 2, 3 times
+``tau_0``.  Appendix C confirms this reading.  Its CPDFs are triangles of
+base ``2 T_0`` bounded by lines ``mu = a_j T + b_j`` of slope
+``a_j = (-1)^(j+1) / T_0`` (C-2); with ``j`` the line index (odd ``j``: rising
+side of triangle ``(j+1)/2``, even ``j``: falling side of triangle ``j/2``)
+the intercepts ``b_j = (2 + n - j)/2`` for odd ``j`` (C-4) and
+``(1 - n + j)/2`` for even ``j`` (C-3) put the peak of triangle ``k`` at
+``(k - (n+1)/2) T_0``: -3, ..., 3 ``T_0`` for ``n = 7``.  Its intersection
+cases (C.2.3) split at height 0.5, where neighbours ``T_0`` apart cross.  The
+end sets NB and PB are full triangles, as in appendix C, so one step changes
+a torque by at most ``3 tau_0``.
+
+Rules
+-----
+The rules act on each side separately (rear, middle, front wheels of the
+right side; the same rules for the left side), as the thesis's conclusion
+states ("the controller does only consider the action of the wheels on one
+side").  Table 4-1 has a row per state of the middle wheel (wheel 2) and a
+column per state of the front wheel (wheel 3); each cell gives the commands
+for the rear, middle and front wheels in that order, "-" meaning that the rule
+does not command that wheel.  Table 4-2 maps the state of the rear wheel
+(wheel 1) to a command for the rear wheel alone.  As transcribed here
+(rows: middle state; columns SB, NG, ZR, PS, SF of the front wheel; cells:
+rear middle front)::
+
+          SB3        NG3       ZR3       PS3       SF3
+    SB2   NS PB PB   NS PB P   NS P  Z   NS P  NS  N  P  NB
+    NG2   NS PS PB   -  P  PS  -  PS Z   -  P  NS  -  PS NB
+    ZR2   NS NS PB   -  Z  P   -  Z  Z   -  Z  NS  -  NB N
+    PS2   NS N  PB   -  NS PS  -  NS Z   -  NS Z   -  NB N
+    SF2   NS NB P    NS NB P   NS NB PS  NS NB Z   NS NB N
+
+    rear: SB1 -> PB, NG1 -> P, ZR1 -> Z, PS1 -> N, SF1 -> NB
+
+One cell (row NG2, column ZR3, middle command) is printed "S", which names no
+set.  It is read as PS, the only reading consistent with the table: down the
+ZR3 column the middle wheel's own command runs P, ?, Z, NS, NB, which
+decreases strictly only for ``? = PS``; the mirrored cell (PS2, ZR3) is NS, so PS
+makes the middle wheel's response to its own error odd-symmetric while the
+front wheel is on target, as the rear wheel's table 4-2 is; and a too slow
+wheel must receive a positive change (Z would leave it uncorrected, NS would
+slow it further).  "S" is PS with the P lost.
+
+Table 4-1 is not mirror-symmetric as a whole (for example SB2/SB3 gives
+NS PB PB but SF2/SF3 gives NS NB N): the thesis treats backward and forward
+slip differently, so mirrored inputs give mirrored outputs only where the
+fired rules are mirror images: the rear wheel off target with the middle and
+front wheels on target, or the middle wheel within ``omega_0`` of its target
+with the rear and front wheels on target.  The two sides are exact mirror
+images of each other: swapping the sides' inputs swaps their outputs.
+
+The rules are the thesis's rules for forward driving.  With a negative desired
+speed the error keeps its sign convention, so each wheel's own correction
+still reduces its speed error, but the cross-wheel heuristics, derived for
+forward travel, are applied unchanged.
+
+Inference and defuzzification
+-----------------------------
+A rule fires with the minimum of its conditions' memberships (AND as min);
+each CPDF's height ``V_k`` is the maximum over the rules that command it
+(eq. 4-6).  The command fuzzy set is the union (max) of the CPDFs clipped at
+their heights, and the torque change is its centroid (C-1).
+
+Appendix C evaluates the centroid piecewise from the feet, clip points and
+crossings of the trapezoids; its printed formulas are garbled (line
+subscripts such as ``a_{2i-1}`` appear as ``a 2^(i-1)`` in C-6 to C-10 and
+C-12, or as ``(2i+1)/2`` in C-20, C-21 and C-23, and the plateau terms lose
+their subscripts).  Only neighbouring triangles overlap with positive area,
+and each clipped triangle and each neighbour overlap is symmetric about its
+centre, so inclusion-exclusion gives a closed form; with ``s = tau_0``,
+centres ``c_k`` and ``q_k = min(V_k, V_{k+1}, 1/2)``:
+
+* clipped triangle (a trapezoid of height ``V``): area ``A_k = s V_k (2 - V_k)``,
+  first moment ``c_k A_k``;
+* overlap of neighbours ``k, k+1``: the region under both the falling side of
+  ``k`` and the rising side of ``k+1`` (a tent of height 1/2 over
+  ``[c_k, c_{k+1}]``) and under ``min(V_k, V_{k+1})``, a trapezoid of area
+  ``I_k = s q_k (1 - q_k)``
+  (``s/4`` when both heights exceed 1/2, appendix C's case 2), first moment
+  ``(c_k + c_{k+1})/2 * I_k``;
+
+.. math::
+
+    \Delta\tau = \frac{\sum_k c_k A_k - \sum_k \tfrac{c_k + c_{k+1}}{2} I_k}
+                      {\sum_k A_k - \sum_k I_k},
+
+and 0 for an empty set (all heights 0).  This is (C-24) with the pieces
+integrated exactly.
+
+Rates
+-----
+``tau_0`` is a change per control step, as in the thesis: the controller does
+not scale it with ``dt_s``, so its effective rate is ``tau_0`` per period and
+must be tuned with the loop rate.  The thesis gives no numbers for ``tau_0``
+and ``omega_0``; the defaults are starting points for the FSRL rover (rated
+0.706 N m, 0.84 rad/s), not published values.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rover_model.units import OZ_IN_TO_NM
+from rover_traction.controller import (
+    WHEEL_COUNT,
+    ControllerError,
+    TractionController,
+    WheelMeasurements,
+    as_wheel_vector,
+    check_period_s,
+)
+
+__all__ = [
+    "MEASUREMENT_SET_NAMES",
+    "COMMAND_SET_NAMES",
+    "TABLE_MEASUREMENT_LABELS",
+    "SIDE_WHEEL_NAMES",
+    "FuzzyRule",
+    "THESIS_RULES",
+    "FuzzyParams",
+    "FuzzyInference",
+    "measurement_memberships",
+    "command_heights",
+    "centroid_of_clipped_triangles",
+    "infer_torque_changes",
+    "FuzzyTractionController",
+]
+
+#: MPDF names in order of increasing speed error.
+MEASUREMENT_SET_NAMES: tuple[str, ...] = ("SB", "SL", "ZR", "FA", "SF")
+#: CPDF names in order of increasing torque change (peaks at -3..3 tau_0).
+COMMAND_SET_NAMES: tuple[str, ...] = ("NB", "N", "NS", "Z", "PS", "P", "PB")
+#: Labels used by tables 4-1 and 4-2 for the measurement sets.
+TABLE_MEASUREMENT_LABELS: dict[str, str] = {"SB": "SB", "NG": "SL", "ZR": "ZR", "PS": "FA", "SF": "SF"}
+#: Wheels of one side, thesis subscripts 1, 2, 3.
+SIDE_WHEEL_NAMES: tuple[str, ...] = ("rear", "middle", "front")
+
+
+@dataclass(frozen=True)
+class FuzzyRule:
+    """One rule: if every condition holds, command the listed CPDFs.
+
+    Parameters
+    ----------
+    conditions : tuple of (wheel, state)
+        ``wheel`` in :data:`SIDE_WHEEL_NAMES`, ``state`` in
+        :data:`MEASUREMENT_SET_NAMES`; combined with min.
+    commands : tuple of (wheel, command)
+        ``command`` in :data:`COMMAND_SET_NAMES`; at most one per wheel.
+    """
+
+    conditions: tuple[tuple[str, str], ...]
+    commands: tuple[tuple[str, str], ...]
+
+    def __post_init__(self) -> None:
+        if not self.conditions or not self.commands:
+            raise ControllerError("a fuzzy rule needs at least one condition and one command")
+        for wheel, state in self.conditions:
+            if wheel not in SIDE_WHEEL_NAMES or state not in MEASUREMENT_SET_NAMES:
+                raise ControllerError(
+                    f"rule condition ({wheel!r}, {state!r}) must name a wheel of {SIDE_WHEEL_NAMES} "
+                    f"and a state of {MEASUREMENT_SET_NAMES}"
+                )
+        wheels = [wheel for wheel, _ in self.commands]
+        if len(set(wheels)) != len(wheels):
+            raise ControllerError(f"a fuzzy rule commands each wheel at most once, got {self.commands}")
+        for wheel, command in self.commands:
+            if wheel not in SIDE_WHEEL_NAMES or command not in COMMAND_SET_NAMES:
+                raise ControllerError(
+                    f"rule command ({wheel!r}, {command!r}) must name a wheel of {SIDE_WHEEL_NAMES} "
+                    f"and a command of {COMMAND_SET_NAMES}"
+                )
+
+
+# Table 4-1 as printed, with "S" (row NG, column ZR, middle output) read as "PS".
+_TABLE_COLUMNS = ("SB", "NG", "ZR", "PS", "SF")
+_TABLE_4_1: dict[str, tuple[str, ...]] = {
+    "SB": ("NS PB PB", "NS PB P", "NS P Z", "NS P NS", "N P NB"),
+    "NG": ("NS PS PB", "- P PS", "- PS Z", "- P NS", "- PS NB"),
+    "ZR": ("NS NS PB", "- Z P", "- Z Z", "- Z NS", "- NB N"),
+    "PS": ("NS N PB", "- NS PS", "- NS Z", "- NS Z", "- NB N"),
+    "SF": ("NS NB P", "NS NB P", "NS NB PS", "NS NB Z", "NS NB N"),
+}
+_TABLE_4_2: dict[str, str] = {"SB": "PB", "NG": "P", "ZR": "Z", "PS": "N", "SF": "NB"}
+
+
+def _thesis_rules() -> tuple[FuzzyRule, ...]:
+    rules = []
+    for row, cells in _TABLE_4_1.items():
+        for column, cell in zip(_TABLE_COLUMNS, cells):
+            outputs = cell.split()
+            commands = tuple(
+                (wheel, command) for wheel, command in zip(SIDE_WHEEL_NAMES, outputs) if command != "-"
+            )
+            conditions = (("middle", TABLE_MEASUREMENT_LABELS[row]), ("front", TABLE_MEASUREMENT_LABELS[column]))
+            rules.append(FuzzyRule(conditions=conditions, commands=commands))
+    for label, command in _TABLE_4_2.items():
+        rules.append(FuzzyRule(conditions=(("rear", TABLE_MEASUREMENT_LABELS[label]),), commands=(("rear", command),)))
+    return tuple(rules)
+
+
+#: The 25 rules of table 4-1 followed by the 5 rules of table 4-2.
+THESIS_RULES: tuple[FuzzyRule, ...] = _thesis_rules()
+
+
+@dataclass(frozen=True)
+class FuzzyParams:
+    """Parameters of the fuzzy traction controller.
+
+    Parameters
+    ----------
+    tau_0_nm : float
+        CPDF spacing ``tau_0``, N m (> 0, at most ``max_torque_nm``): the
+        torque change per control step of a fully fired PS rule.
+    omega_0_rad_s : float
+        MPDF spacing ``omega_0``, rad/s (> 0): the speed error at which a
+        wheel is fully "too fast"; at ``2 omega_0`` it is fully "slipping".
+    max_torque_nm : float
+        Saturation of every wheel torque, N m (> 0); default the FSRL
+        motors' 100 oz-in.
+
+    Raises
+    ------
+    ControllerError
+        If a value is non-finite or out of range.
+    """
+
+    tau_0_nm: float = 0.01
+    omega_0_rad_s: float = 0.1
+    max_torque_nm: float = 100.0 * OZ_IN_TO_NM
+
+    def __post_init__(self) -> None:
+        for name in ("tau_0_nm", "omega_0_rad_s", "max_torque_nm"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ControllerError(f"FuzzyParams.{name} must be a real number, got {value!r}")
+            if not (math.isfinite(value) and value > 0.0):
+                raise ControllerError(f"FuzzyParams.{name} must be finite and > 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.tau_0_nm > self.max_torque_nm:
+            raise ControllerError(
+                f"FuzzyParams.tau_0_nm ({self.tau_0_nm!r}) must not exceed max_torque_nm ({self.max_torque_nm!r})"
+            )
+
+
+@dataclass(frozen=True)
+class FuzzyInference:
+    """Intermediate and final results of one fuzzy inference.
+
+    Attributes
+    ----------
+    normalised_errors : numpy.ndarray, shape (..., 6)
+        ``(measured - desired) / omega_0`` per wheel.
+    memberships : numpy.ndarray, shape (..., 6, 5)
+        MPDF values in :data:`MEASUREMENT_SET_NAMES` order.
+    command_heights : numpy.ndarray, shape (..., 6, 7)
+        CPDF heights in :data:`COMMAND_SET_NAMES` order.
+    torque_changes_nm : numpy.ndarray, shape (..., 6)
+        Centroid torque change per wheel, N m.
+    """
+
+    normalised_errors: np.ndarray
+    memberships: np.ndarray
+    command_heights: np.ndarray
+    torque_changes_nm: np.ndarray
+
+
+def measurement_memberships(normalised_error: ArrayLike) -> np.ndarray:
+    """Evaluate the five MPDFs at normalised speed errors.
+
+    Parameters
+    ----------
+    normalised_error : float or array_like, shape (...)
+        ``(measured - desired) / omega_0``, dimensionless.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 5)
+        SB, SL, ZR, FA, SF memberships in [0, 1], summing to 1.
+
+    Raises
+    ------
+    ControllerError
+        If an error is non-finite.
+    """
+    x = np.asarray(normalised_error, dtype=float)
+    if not np.all(np.isfinite(x)):
+        raise ControllerError("normalised speed errors must be finite")
+    return np.stack(
+        [
+            np.clip(-1.0 - x, 0.0, 1.0),
+            np.maximum(0.0, 1.0 - np.abs(x + 1.0)),
+            np.maximum(0.0, 1.0 - np.abs(x)),
+            np.maximum(0.0, 1.0 - np.abs(x - 1.0)),
+            np.clip(x - 1.0, 0.0, 1.0),
+        ],
+        axis=-1,
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(rules: tuple[FuzzyRule, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index arrays of a rule set: condition wheels, condition states, command masks."""
+    width = max(len(rule.conditions) for rule in rules)
+    wheels = np.zeros((len(rules), width), dtype=int)
+    states = np.zeros((len(rules), width), dtype=int)
+    masks = np.zeros((len(rules), len(SIDE_WHEEL_NAMES), len(COMMAND_SET_NAMES)))
+    for r, rule in enumerate(rules):
+        padded = rule.conditions + (rule.conditions[0],) * (width - len(rule.conditions))
+        for c, (wheel, state) in enumerate(padded):
+            wheels[r, c] = SIDE_WHEEL_NAMES.index(wheel)
+            states[r, c] = MEASUREMENT_SET_NAMES.index(state)
+        for wheel, command in rule.commands:
+            masks[r, SIDE_WHEEL_NAMES.index(wheel), COMMAND_SET_NAMES.index(command)] = 1.0
+    return wheels, states, masks
+
+
+def command_heights(memberships: ArrayLike, rules: tuple[FuzzyRule, ...] = THESIS_RULES) -> np.ndarray:
+    """Fire a rule set on one side's memberships (min for AND, max aggregation, eq. 4-6).
+
+    Parameters
+    ----------
+    memberships : array_like, shape (..., 3, 5)
+        MPDF values of the rear, middle and front wheels of a side.
+    rules : tuple of FuzzyRule
+        Rule set, default :data:`THESIS_RULES`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 7)
+        CPDF heights for the rear, middle and front wheels; 0 where no rule
+        commands a set.
+    """
+    m = np.asarray(memberships, dtype=float)
+    if m.shape[-2:] != (len(SIDE_WHEEL_NAMES), len(MEASUREMENT_SET_NAMES)):
+        raise ControllerError(f"memberships must have shape (..., 3, 5), got {m.shape}")
+    if not isinstance(rules, tuple) or not rules or not all(isinstance(rule, FuzzyRule) for rule in rules):
+        raise ControllerError("rules must be a non-empty tuple of FuzzyRule")
+    wheels, states, masks = _compiled(rules)
+    strengths = np.min(m[..., wheels, states], axis=-1)
+    return np.max(strengths[..., :, None, None] * masks, axis=-3)
+
+
+def centroid_of_clipped_triangles(heights: ArrayLike, spacing: float = 1.0) -> np.ndarray:
+    """Centroid of the union of clipped, evenly spaced triangles (appendix C, closed form).
+
+    Triangle ``k`` (of ``n``, ``n`` odd) has its peak at ``(k - (n - 1)/2) *
+    spacing`` and a base of ``2 * spacing``; it is clipped at ``heights[k]``.
+    See the module notes for the formula.
+
+    Parameters
+    ----------
+    heights : array_like, shape (..., n)
+        Clip heights in [0, 1], ``n`` odd.
+    spacing : float
+        Distance between neighbouring peaks, the half base (> 0); the
+        result is in the same unit.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        Centroid; 0 where every height is 0.
+
+    Raises
+    ------
+    ControllerError
+        If ``n`` is even, a height is outside [0, 1] or non-finite, or the
+        spacing is not a finite positive number.
+    """
+    v = np.asarray(heights, dtype=float)
+    if v.ndim == 0 or v.shape[-1] % 2 != 1:
+        raise ControllerError(f"heights must have an odd number of sets on the last axis, got shape {v.shape}")
+    if not np.all(np.isfinite(v)) or np.any(v < 0.0) or np.any(v > 1.0):
+        raise ControllerError("heights must be finite and within [0, 1]")
+    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0.0):
+        raise ControllerError(f"spacing must be a finite number > 0, got {spacing!r}")
+    n = v.shape[-1]
+    centres = (np.arange(n) - (n - 1) / 2.0) * spacing
+    areas = spacing * v * (2.0 - v)
+    overlap = np.minimum(np.minimum(v[..., :-1], v[..., 1:]), 0.5)
+    overlap_areas = spacing * overlap * (1.0 - overlap)
+    midpoints = 0.5 * (centres[:-1] + centres[1:])
+    area = np.sum(areas, axis=-1) - np.sum(overlap_areas, axis=-1)
+    moment = np.sum(centres * areas, axis=-1) - np.sum(midpoints * overlap_areas, axis=-1)
+    empty = area <= 0.0
+    return np.where(empty, 0.0, moment / np.where(empty, 1.0, area))
+
+
+def infer_torque_changes(
+    wheel_speeds_rad_s: ArrayLike,
+    desired_speeds_rad_s: ArrayLike,
+    params: FuzzyParams,
+    rules: tuple[FuzzyRule, ...] = THESIS_RULES,
+) -> FuzzyInference:
+    """Run the fuzzy controller's inference for the six wheels.
+
+    Parameters
+    ----------
+    wheel_speeds_rad_s : array_like, shape (..., 6)
+        Measured wheel speeds, rad/s, in ``WHEEL_NAMES`` order (right rear,
+        middle, front, then left rear, middle, front).
+    desired_speeds_rad_s : array_like, broadcastable to shape (..., 6)
+        Desired wheel speeds, rad/s.
+    params : FuzzyParams
+        Spacings ``tau_0`` and ``omega_0``.
+    rules : tuple of FuzzyRule
+        Rule set applied to each side, default :data:`THESIS_RULES`.
+
+    Returns
+    -------
+    FuzzyInference
+        Memberships, CPDF heights and torque changes (N m) per wheel.
+    """
+    if not isinstance(params, FuzzyParams):
+        raise ControllerError(f"params must be a FuzzyParams, got {type(params).__name__}")
+    measured = np.asarray(wheel_speeds_rad_s, dtype=float)
+    desired = np.asarray(desired_speeds_rad_s, dtype=float)
+    try:
+        measured, desired = np.broadcast_arrays(measured, desired)
+    except ValueError as error:
+        raise ControllerError(
+            f"wheel and desired speeds do not broadcast: shapes {measured.shape} and {desired.shape}"
+        ) from error
+    if measured.ndim == 0 or measured.shape[-1] != WHEEL_COUNT:
+        raise ControllerError(f"wheel speeds must have shape (..., {WHEEL_COUNT}), got {measured.shape}")
+    if not (np.all(np.isfinite(measured)) and np.all(np.isfinite(desired))):
+        raise ControllerError("wheel and desired speeds must be finite")
+    errors = (measured - desired) / params.omega_0_rad_s
+    memberships = measurement_memberships(errors)
+    batch = errors.shape[:-1]
+    per_side = memberships.reshape(batch + (2, 3, len(MEASUREMENT_SET_NAMES)))
+    heights = command_heights(per_side, rules).reshape(batch + (WHEEL_COUNT, len(COMMAND_SET_NAMES)))
+    changes = centroid_of_clipped_triangles(heights, params.tau_0_nm)
+    return FuzzyInference(
+        normalised_errors=errors,
+        memberships=memberships,
+        command_heights=heights,
+        torque_changes_nm=changes,
+    )
+
+
+class FuzzyTractionController(TractionController):
+    """Fuzzy logic traction controller (integral action on the wheel torques).
+
+    Parameters
+    ----------
+    params : FuzzyParams
+        Spacings and saturation.
+
+    Attributes
+    ----------
+    torques_nm : numpy.ndarray, shape (6,)
+        Last commanded torques, N m; the next step adds to them.
+    last_inference : FuzzyInference or None
+        Inference of the last step, for diagnostics.
+    """
+
+    name: ClassVar[str] = "fuzzy"
+
+    def __init__(self, params: FuzzyParams | None = None) -> None:
+        if params is None:
+            params = FuzzyParams()
+        if not isinstance(params, FuzzyParams):
+            raise ControllerError(f"FuzzyTractionController needs FuzzyParams, got {type(params).__name__}")
+        super().__init__()
+        self.params = params
+        self.last_inference: FuzzyInference | None = None
+
+    def reset(self, initial_torques_nm: ArrayLike) -> None:
+        """Continue from ``initial_torques_nm`` (clipped to ``+-max_torque_nm``): next output = initial + delta."""
+        limit = self.params.max_torque_nm
+        self.torques_nm = np.clip(as_wheel_vector(initial_torques_nm, "initial_torques_nm"), -limit, limit)
+        self.last_inference = None
+
+    def step(self, measurements: WheelMeasurements, dt_s: float) -> np.ndarray:
+        """Add one fuzzy torque change per wheel and saturate; ``dt_s`` is checked, not used."""
+        self._check_measurements(measurements)
+        check_period_s(dt_s)
+        inference = infer_torque_changes(
+            measurements.wheel_speeds_rad_s, measurements.desired_speeds_rad_s, self.params
+        )
+        limit = self.params.max_torque_nm
+        self.torques_nm = np.clip(self.torques_nm + inference.torque_changes_nm, -limit, limit)
+        self.last_inference = inference
+        return self.torques_nm.copy()

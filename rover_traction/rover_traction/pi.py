@@ -1,0 +1,202 @@
+"""Wheel angular velocity PI controller, the baseline of thesis section 5.3.2.
+
+Each wheel is controlled on its own: with the speed error
+``e = desired - measured`` (rad/s; positive when the wheel is too slow),
+
+.. code-block:: text
+
+    tau = Kp e + I,   I = Ki * integral(e dt),   tau saturated to [-tau_max, tau_max].
+
+The integral is stored as the torque ``I`` (N m) rather than as the
+integral of the error, so bumpless transfer only has to set ``I``.
+
+Discretisation: at each step ``I`` first advances by ``Ki e dt`` (rectangle
+rule with the current error), then the output ``Kp e + I`` is saturated.
+
+Anti-windup (``PIParams.anti_windup``):
+
+``"conditional"`` (default)
+    Conditional integration (clamping): the step's integration is skipped,
+    wheel by wheel, when the unsaturated output is beyond a limit and the
+    error would push it further out.  The output is then recomputed with the
+    unchanged integral.  No tuning parameter.
+``"back_calculation"``
+    The integral is corrected by ``(dt / T_t) (tau_sat - tau_unsat)`` after each
+    step, bleeding off the excess with tracking time ``T_t``
+    (``tracking_time_s``, default ``Kp / Ki``, the integral time).  The factor
+    ``dt / T_t`` is capped at 1 so a long period cannot over-correct.
+``"none"``
+    Plain PI whose integral winds up while saturated; for comparison only.
+
+Bumpless reset: after :meth:`PIController.reset`, the first step outputs exactly
+the given torques (saturated) and sets ``I = tau_0 - Kp e`` with that step's
+error, so the following steps continue from them without a jump.
+
+The thesis gives no gains for its PI controller; the defaults below are
+starting points for the FSRL rover's motors (0.706 N m rated, 0.84 rad/s rated
+speed), not published values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rover_model.units import OZ_IN_TO_NM
+from rover_traction.controller import (
+    WHEEL_COUNT,
+    ControllerError,
+    TractionController,
+    WheelMeasurements,
+    as_wheel_vector,
+    check_period_s,
+)
+
+__all__ = ["ANTI_WINDUP_MODES", "PIParams", "PIController"]
+
+#: Accepted values of :attr:`PIParams.anti_windup`.
+ANTI_WINDUP_MODES: tuple[str, ...] = ("conditional", "back_calculation", "none")
+
+
+@dataclass(frozen=True)
+class PIParams:
+    """Gains and limits of the wheel speed PI controller (the same for all six wheels).
+
+    Parameters
+    ----------
+    kp_nm_s_per_rad : float
+        Proportional gain ``Kp``, N m per rad/s (>= 0).
+    ki_nm_per_rad : float
+        Integral gain ``Ki``, N m per rad of accumulated speed error (>= 0).
+        ``Kp`` and ``Ki`` may not both be 0.
+    max_torque_nm : float
+        Saturation ``tau_max`` of every wheel torque, N m (> 0); default the
+        FSRL motors' 100 oz-in.
+    anti_windup : str
+        One of :data:`ANTI_WINDUP_MODES`.
+    tracking_time_s : float or None
+        Tracking time ``T_t`` of back-calculation, s (> 0); None means
+        ``Kp / Ki`` (and 1 s if ``Kp`` is 0).  Ignored by the other modes.
+
+    Raises
+    ------
+    ControllerError
+        If a value is non-finite or out of range.
+    """
+
+    kp_nm_s_per_rad: float = 0.5
+    ki_nm_per_rad: float = 1.0
+    max_torque_nm: float = 100.0 * OZ_IN_TO_NM
+    anti_windup: str = "conditional"
+    tracking_time_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp_nm_s_per_rad", "ki_nm_per_rad", "max_torque_nm"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ControllerError(f"PIParams.{name} must be a real number, got {value!r}")
+            if not math.isfinite(value):
+                raise ControllerError(f"PIParams.{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.kp_nm_s_per_rad < 0.0 or self.ki_nm_per_rad < 0.0:
+            raise ControllerError(
+                f"PI gains must be >= 0, got Kp={self.kp_nm_s_per_rad!r}, Ki={self.ki_nm_per_rad!r}"
+            )
+        if self.kp_nm_s_per_rad == 0.0 and self.ki_nm_per_rad == 0.0:
+            raise ControllerError("PI gains Kp and Ki cannot both be 0")
+        if self.max_torque_nm <= 0.0:
+            raise ControllerError(f"PIParams.max_torque_nm must be > 0, got {self.max_torque_nm!r}")
+        if self.anti_windup not in ANTI_WINDUP_MODES:
+            raise ControllerError(
+                f"PIParams.anti_windup must be one of {', '.join(map(repr, ANTI_WINDUP_MODES))}, "
+                f"got {self.anti_windup!r}"
+            )
+        if self.tracking_time_s is not None:
+            value = self.tracking_time_s
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ControllerError(f"PIParams.tracking_time_s must be a number of seconds or None, got {value!r}")
+            if not (math.isfinite(value) and value > 0.0):
+                raise ControllerError(f"PIParams.tracking_time_s must be finite and > 0 s, got {value!r}")
+            object.__setattr__(self, "tracking_time_s", float(value))
+
+    @property
+    def effective_tracking_time_s(self) -> float:
+        """Tracking time used by back-calculation, s."""
+        if self.tracking_time_s is not None:
+            return self.tracking_time_s
+        if self.ki_nm_per_rad == 0.0:
+            return 1.0
+        return self.kp_nm_s_per_rad / self.ki_nm_per_rad if self.kp_nm_s_per_rad > 0.0 else 1.0
+
+
+class PIController(TractionController):
+    """Per-wheel PI speed controller with saturation, anti-windup and bumpless reset.
+
+    Parameters
+    ----------
+    params : PIParams
+        Gains and limits.
+
+    Attributes
+    ----------
+    integral_nm : numpy.ndarray, shape (6,)
+        Integral term ``I`` per wheel, N m.
+    torques_nm : numpy.ndarray, shape (6,)
+        Last commanded torques, N m.
+    """
+
+    name: ClassVar[str] = "pi"
+
+    def __init__(self, params: PIParams | None = None) -> None:
+        if params is None:
+            params = PIParams()
+        if not isinstance(params, PIParams):
+            raise ControllerError(f"PIController needs PIParams, got {type(params).__name__}")
+        super().__init__()
+        self.params = params
+        self.integral_nm = np.zeros(WHEEL_COUNT)
+        self._pending_torques_nm: np.ndarray | None = None
+
+    def reset(self, initial_torques_nm: ArrayLike) -> None:
+        """Make the next output equal ``initial_torques_nm`` (clipped to ``+-max_torque_nm``).
+
+        The integral is set on that next step, from its error, to
+        ``initial - Kp e``.
+        """
+        limit = self.params.max_torque_nm
+        initial = np.clip(as_wheel_vector(initial_torques_nm, "initial_torques_nm"), -limit, limit)
+        self._pending_torques_nm = initial
+        self.torques_nm = initial.copy()
+
+    def step(self, measurements: WheelMeasurements, dt_s: float) -> np.ndarray:
+        """Advance one period; see the module notes for the discretisation."""
+        self._check_measurements(measurements)
+        dt = check_period_s(dt_s)
+        p = self.params
+        limit = p.max_torque_nm
+        error = measurements.desired_speeds_rad_s - measurements.wheel_speeds_rad_s
+        proportional = p.kp_nm_s_per_rad * error
+        if self._pending_torques_nm is not None:
+            output = self._pending_torques_nm
+            self.integral_nm = output - proportional
+            self._pending_torques_nm = None
+            self.torques_nm = output.copy()
+            return output.copy()
+        candidate = self.integral_nm + p.ki_nm_per_rad * error * dt
+        unsaturated = proportional + candidate
+        output = np.clip(unsaturated, -limit, limit)
+        if p.anti_windup == "none":
+            self.integral_nm = candidate
+        elif p.anti_windup == "conditional":
+            winding = ((unsaturated > limit) & (error > 0.0)) | ((unsaturated < -limit) & (error < 0.0))
+            self.integral_nm = np.where(winding, self.integral_nm, candidate)
+            output = np.clip(proportional + self.integral_nm, -limit, limit)
+        else:
+            gain = min(dt / p.effective_tracking_time_s, 1.0)
+            self.integral_nm = candidate + gain * (output - unsaturated)
+        self.torques_nm = output
+        return output.copy()

@@ -1,0 +1,351 @@
+"""Tests of the wheel torque distribution (thesis 3.4, table 3-1) and the measures of 3.5.
+
+Oracles: scipy's SLSQP (power) and HiGHS linear programs (feasibility, the min-max slip ratio), all written
+on the six forces ``[T1 T2 T3 N1 N2 N3]`` with the equilibrium as equality constraints, so that they share
+nothing with the (T1, T2) parametrisation under test.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.optimize import linprog, minimize
+
+from rover_model.distribution import (CONSTRAINT_NAMES, OBJECTIVES, constraint_label, motor_power_weights,
+                                      power_w, slip_ratio, torque_distribution, torque_saturation_ratio)
+from rover_model.errors import StaticsError
+from rover_model.planar import PlanarSide, equilibrium_matrices
+
+
+def random_problems(seed, n):
+    """Random sides (rough ground, scattered pivots), loads, friction and saturation; about 85 % feasible."""
+    rng = np.random.default_rng(seed)
+    x = np.array([-0.4, 0.0, 0.3]) + rng.uniform(-0.05, 0.05, (n, 3))
+    z = rng.uniform(-0.08, 0.08, (n, 3))
+    q = np.stack([rng.uniform(0.08, 0.22, n), rng.uniform(0.1, 0.2, n) + z[:, 1:].mean(1)], -1)
+    pr = np.stack([rng.uniform(-0.2, 0.1, n), rng.uniform(0.2, 0.3, n) + z.mean(1)], -1)
+    r = rng.uniform(0.05, 0.15, n)
+    side = PlanarSide(np.stack([x, z], -1), rng.uniform(-0.5, 0.5, (n, 3)), q, pr, r)
+    fz = rng.uniform(-150, -20, n)
+    fx = rng.uniform(-0.4, 0.4, n) * -fz
+    my = rng.uniform(-0.05, 0.05, n) * -fz
+    mu = rng.uniform(0.2, 1.0, (n, 3))
+    tau = rng.uniform(0.2, 1.0, (n, 3)) * (-fz * r * 0.5)[:, None]
+    return side, fx, fz, my, mu, tau
+
+
+def inequalities(side, k, mu, tau, rows=range(15)):
+    """Table 3-1 as ``G [T1 T2 T3 N1 N2 N3] <= h`` for problem ``k`` (only the listed rows)."""
+    r = float(side.wheel_radius_m[k])
+    g, h = [], []
+    for i in range(3):
+        e = np.zeros(6)
+        e[i] = r
+        g += [e, -e]
+        h += [tau[k, i], tau[k, i]]
+    for i in range(3):
+        for sign in (1.0, -1.0):
+            e = np.zeros(6)
+            e[i] = sign
+            e[3 + i] = -mu[k, i]
+            g.append(e)
+            h.append(0.0)
+    for i in range(3):
+        e = np.zeros(6)
+        e[3 + i] = -1.0
+        g.append(e)
+        h.append(0.0)
+    rows = list(rows)
+    return np.array(g)[rows], np.array(h)[rows]
+
+
+def lp_feasible(a_eq, b_eq, g, h):
+    res = linprog(np.zeros(6), A_ub=g if len(h) else None, b_ub=h if len(h) else None, A_eq=a_eq, b_eq=b_eq,
+                  bounds=[(None, None)] * 6, method="highs")
+    assert res.status in (0, 2), res.message
+    return res
+
+
+def lp_ratio_slack(a_eq, b_eq, g, h, mu_k, t):
+    """min s subject to s_i T_i - t mu_i N_i <= s and table 3-1: the slack of the level-t ratio constraints."""
+    rows, rhs = [], []
+    for i in range(3):
+        for sign in (1.0, -1.0):
+            e = np.zeros(7)
+            e[i] = sign
+            e[3 + i] = -t * mu_k[i]
+            e[6] = -1.0
+            rows.append(e)
+            rhs.append(0.0)
+    a_ub = np.vstack([np.array(rows), np.hstack([g, np.zeros((len(h), 1))])])
+    b_ub = np.concatenate([rhs, h])
+    res = linprog(np.r_[np.zeros(6), 1.0], A_ub=a_ub, b_ub=b_ub, A_eq=np.hstack([a_eq, np.zeros((4, 1))]),
+                  b_eq=b_eq, bounds=[(None, None)] * 7, method="highs")
+    assert res.status == 0, res.message
+    return res.fun, res.x
+
+
+# ---------------------------------------------------------------------------------------------------- oracle
+N_ORACLE = 1000
+
+
+@pytest.fixture(scope="module")
+def oracle_cases():
+    side, fx, fz, my, mu, tau = random_problems(3, N_ORACLE)
+    power = torque_distribution(side, fx, fz, my, mu=mu, tau_sat_nm=tau, objective="power")
+    traction = torque_distribution(side, fx, fz, my, mu=mu, tau_sat_nm=tau, objective="traction")
+    return side, fx, fz, my, mu, tau, power, traction
+
+
+def test_optima_match_scipy_on_random_configurations(oracle_cases):
+    side, fx, fz, my, mu, tau, power, traction = oracle_cases
+    a_all, b_all = equilibrium_matrices(side, fx, fz, my)
+    assert not power.singular.any()
+    n_feasible = 0
+    for k in range(N_ORACLE):
+        g, h = inequalities(side, k, mu, tau)
+        lp = lp_feasible(a_all[k], b_all[k], g, h)
+        assert power.feasible[k] == (lp.status == 0), k
+        assert traction.feasible[k] == power.feasible[k]
+        if lp.status != 0:
+            assert np.isnan(power.traction_forces_n[k]).all() and power.conflicting_constraints[k].any()
+            continue
+        n_feasible += 1
+        r2 = float(side.wheel_radius_m[k]) ** 2
+        res = minimize(lambda x: r2 * np.sum(x[:3] ** 2), lp.x,
+                       jac=lambda x: np.concatenate([2 * r2 * x[:3], np.zeros(3)]),
+                       constraints=[{"type": "eq", "fun": lambda x: a_all[k] @ x - b_all[k], "jac": lambda x: a_all[k]},
+                                    {"type": "ineq", "fun": lambda x: h - g @ x, "jac": lambda x: -g}],
+                       method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})
+        assert res.success, res.message
+        # SLSQP never beats the exact optimum, and converges onto it.
+        assert power.objective_value[k] <= res.fun * (1 + 1e-9) + 1e-12
+        assert_allclose(power.objective_value[k], res.fun, rtol=1e-6, atol=1e-9)
+        # Min-max slip ratio: no distribution keeps every ratio below t* (LP slack >= 0 at t*).
+        t_star = traction.max_slip_ratio[k]
+        assert 0.0 <= t_star <= 1.0 + 1e-9
+        slack, _ = lp_ratio_slack(a_all[k], b_all[k], g, h, mu[k], t_star)
+        assert slack >= -1e-8 * abs(fz[k]), (k, slack)
+    assert 700 <= n_feasible < N_ORACLE
+
+
+def test_min_max_slip_ratio_matches_a_bisection_oracle(oracle_cases):
+    side, fx, fz, my, mu, tau, power, traction = oracle_cases
+    a_all, b_all = equilibrium_matrices(side, fx, fz, my)
+    cases = np.flatnonzero(traction.feasible)[:25]
+    for k in cases:
+        g, h = inequalities(side, k, mu, tau)
+        lo, hi = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if lp_ratio_slack(a_all[k], b_all[k], g, h, mu[k], mid)[0] <= 0.0:
+                hi = mid
+            else:
+                lo = mid
+        assert_allclose(traction.max_slip_ratio[k], hi, atol=2e-9)
+
+
+@pytest.mark.parametrize("objective", OBJECTIVES)
+def test_distributions_balance_the_side_and_meet_the_constraints(oracle_cases, objective):
+    side, fx, fz, my, mu, tau, _, _ = oracle_cases
+    res = torque_distribution(side, fx, fz, my, mu=mu, tau_sat_nm=tau, objective=objective)
+    made = np.isfinite(res.traction_forces_n).all(axis=1)
+    assert made.sum() > 600
+    a, b = equilibrium_matrices(side, fx, fz, my)
+    x = np.concatenate([res.traction_forces_n, res.normal_forces_n], axis=1)[made]
+    resid = np.einsum("bij,bj->bi", a[made], x) - b[made]
+    scale = np.abs(a[made]).max(axis=(1, 2)) * np.abs(x).max(axis=1) + np.abs(b[made]).max(axis=1)
+    assert np.all(np.abs(resid).max(axis=1) <= 1e-9 * scale)
+    assert_allclose(res.wheel_torques_nm[made], res.traction_forces_n[made] * side.wheel_radius_m[made, None],
+                    rtol=1e-15)
+    # Constraint values in the six forces, recomputed here; active flags where they vanish.
+    tol = 1e-8 * np.abs(fz)
+    for k in np.flatnonzero(made)[:300]:
+        g, h = inequalities(side, k, mu, tau)
+        value = g @ np.concatenate([res.traction_forces_n[k], res.normal_forces_n[k]]) - h
+        if res.feasible[k]:
+            assert np.all(value <= tol[k])
+        assert np.all(np.abs(value[res.active_constraints[k]]) <= 10 * tol[k] * np.maximum(1, np.abs(g).max()))
+    if objective != "thesis":
+        assert np.array_equal(made, res.feasible)
+
+
+def test_conflicting_constraints_are_minimal_infeasible_subsets(oracle_cases):
+    side, fx, fz, my, mu, tau, power, _ = oracle_cases
+    a_all, b_all = equilibrium_matrices(side, fx, fz, my)
+    infeasible = np.flatnonzero(~power.feasible)
+    assert infeasible.size >= 50
+    sizes = []
+    for k in infeasible:
+        rows = np.flatnonzero(power.conflicting_constraints[k])
+        sizes.append(rows.size)
+        assert 1 <= rows.size <= 3
+        g, h = inequalities(side, k, mu, tau, rows)
+        assert lp_feasible(a_all[k], b_all[k], g, h).status == 2
+        for m in range(rows.size):
+            for subset in itertools.combinations(rows, m):
+                g, h = inequalities(side, k, mu, tau, subset)
+                assert lp_feasible(a_all[k], b_all[k], g, h).status == 0, (k, rows, subset)
+        assert power.conflicts(k) == tuple(constraint_label(i) for i in rows)
+    assert set(sizes) >= {2, 3}
+
+
+# ---------------------------------------------------------------------------------------------------- cases
+def flat_side(angles=(0.0, 0.0, 0.0)):
+    return PlanarSide(np.array([[-0.4, 0.0], [0.0, 0.0], [0.3, 0.0]]), np.array(angles), np.array([0.15, 0.15]),
+                      np.array([-0.05, 0.25]), 0.1)
+
+
+@pytest.mark.parametrize("fx", [0.0, 12.0, -30.0])
+def test_flat_ground_power_optimum_shares_the_traction_equally(fx):
+    # Flat ground: sum T = -Fx; the least sum of squares is T_i = -Fx / 3 (thesis 3.3's example).
+    res = torque_distribution(flat_side(), fx, -100.0, 0.0, mu=0.8, tau_sat_nm=5.0)
+    assert res.feasible
+    assert_allclose(res.traction_forces_n, np.full(3, -fx / 3), atol=1e-12)
+    assert_allclose(res.objective_value, 3 * (0.1 * fx / 3) ** 2, rtol=1e-12, atol=1e-20)
+    assert res.active_constraints.shape == (15,) and not res.active_constraints.any()
+
+
+def test_weights_move_the_traction_to_the_cheaper_wheels():
+    weights = np.array([1.0, 1.0, 4.0])
+    res = torque_distribution(flat_side(), 30.0, -100.0, 0.0, mu=0.8, tau_sat_nm=5.0,
+                              power_weights_w_per_nm2=weights)
+    # Minimise sum w T^2 subject to sum T = -Fx: T_i proportional to 1 / w_i.
+    expect = -30.0 * (1 / weights) / np.sum(1 / weights)
+    assert_allclose(res.traction_forces_n, expect, atol=1e-12)
+
+
+def test_saturation_puts_the_optimum_on_table_3_1_lines():
+    res = torque_distribution(flat_side(), -30.0, -100.0, 0.0, mu=2.0, tau_sat_nm=[0.75, 0.75, 5.0])
+    # Unconstrained: T_i = 10 N, tau = 1 N m above the 0.75 N m of the rear and middle motors: the optimum
+    # sits on saturation lines 1 and 3 and the front wheel takes the rest.
+    assert res.feasible
+    assert res.active() == ("1: r*T1<=tau_sat", "3: r*T2<=tau_sat")
+    assert_allclose(res.wheel_torques_nm, [0.75, 0.75, 1.5], atol=1e-12)
+
+
+def test_traction_objective_equalises_the_slip_ratios_when_free():
+    res = torque_distribution(flat_side((0.1, -0.2, 0.3)), 10.0, -100.0, 0.0, mu=0.5, tau_sat_nm=2.0,
+                              objective="traction")
+    ratios = np.abs(res.traction_forces_n) / (0.5 * res.normal_forces_n)
+    assert_allclose(ratios, np.full(3, res.max_slip_ratio), rtol=1e-8)         # within the feasibility tolerance
+    assert_allclose(res.objective_value, res.max_slip_ratio, rtol=0)
+    power = torque_distribution(flat_side((0.1, -0.2, 0.3)), 10.0, -100.0, 0.0, mu=0.5, tau_sat_nm=2.0)
+    assert res.max_slip_ratio < power.max_slip_ratio and res.power_value > power.power_value
+
+
+def test_isolated_optimum_detection():
+    from rover_model.distribution import _isolated
+    tol = np.array([1e-12])
+    corner = np.array([[1.0, 1.0]])
+    square = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]])     # |x| <= 1, |y| <= 1
+    assert not _isolated(square, np.ones((1, 4)), np.ones((1, 4), dtype=bool), tol, corner)
+    # x = 1 (two opposite rows), y <= 1 and x + y >= 2: only the corner (1, 1) is left.
+    rows = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [-1.0 / np.sqrt(2.0), -1.0 / np.sqrt(2.0)]]])
+    c = np.array([[1.0, -1.0, 1.0, -np.sqrt(2.0)]])
+    assert _isolated(rows, c, np.ones((1, 4), dtype=bool), tol, corner)
+    # Without x + y >= 2 the segment x = 1, y <= 1 remains.
+    assert not _isolated(rows[:, :3], c[:, :3], np.ones((1, 3), dtype=bool), tol, corner)
+
+
+def test_power_tie_break_among_least_ratio_distributions(monkeypatch, oracle_cases):
+    # Force the refinement on every side: t* must not change (beyond the tolerance) and power cannot rise.
+    import rover_model.distribution as distribution
+    side, fx, fz, my, mu, tau, _, traction = oracle_cases
+    sub = np.arange(200)
+    monkeypatch.setattr(distribution, "_isolated", lambda a, c, line, tol, x: np.zeros(x.shape[0], dtype=bool))
+    refined = torque_distribution(side.select(sub), fx[sub], fz[sub], my[sub], mu=mu[sub], tau_sat_nm=tau[sub],
+                                  objective="traction")
+    ok = traction.feasible[sub]
+    assert np.array_equal(refined.feasible, ok)
+    assert_allclose(refined.max_slip_ratio[ok], traction.max_slip_ratio[sub][ok], rtol=1e-7, atol=1e-9)
+    assert np.all(refined.power_value[ok] <= traction.power_value[sub][ok] * (1 + 1e-6) + 1e-12)
+
+
+def test_thesis_heuristic_is_exact_when_unconstrained_and_can_be_suboptimal():
+    free = torque_distribution(flat_side(), 12.0, -100.0, 0.0, mu=0.8, tau_sat_nm=5.0, objective="thesis")
+    assert free.feasible
+    assert_allclose(free.traction_forces_n, np.full(3, -4.0), atol=1e-12)
+    # One violated constraint: the Euclidean projection in (T1, T2) is not the power optimum.
+    args = (flat_side(), -30.0, -100.0, 0.0)
+    kw = dict(mu=2.0, tau_sat_nm=np.array([0.75, 5.0, 5.0]))
+    thesis = torque_distribution(*args, objective="thesis", **kw)
+    best = torque_distribution(*args, objective="power", **kw)
+    assert thesis.feasible and best.feasible
+    assert thesis.active() == ("1: r*T1<=tau_sat",)
+    # Projection of (10, 10) onto T1 = 7.5 keeps T2 = 10 (T3 = 12.5); the optimum splits the rest equally.
+    assert_allclose(thesis.traction_forces_n, [7.5, 10.0, 12.5], atol=1e-12)
+    assert_allclose(best.traction_forces_n, [7.5, 11.25, 11.25], atol=1e-12)
+    assert_allclose(thesis.power_value / best.power_value, 3.125 / 3.09375, rtol=1e-12)
+
+
+def test_singular_and_scalar_calls():
+    p = np.array([[-0.4, 0.0], [0.0, 0.0], [0.3, 0.0]])
+    q = np.array([0.15, 0.15])
+    a1 = np.arctan(-(q - p[0])[0] / (q - p[0])[1])
+    side = PlanarSide(p, np.array([a1, 0.0, 0.0]), q, np.array([-0.05, 0.25]), 0.1)
+    res = torque_distribution(side, 0.0, -100.0, 0.0, mu=0.5, tau_sat_nm=2.0)     # flags, never raises
+    assert res.singular and not res.feasible and np.isnan(res.traction_forces_n).all()
+    assert not res.conflicting_constraints.any()
+    res = torque_distribution(flat_side(), 0.0, -100.0, 0.0, mu=0.5, tau_sat_nm=2.0)
+    assert res.feasible.shape == () and res.traction_forces_n.shape == (3,) and res.objective == "power"
+
+
+def test_infeasible_single_case_reports_the_thesis_numbers():
+    # A push the wheels cannot resist: |sum T| = 80 N > sum mu N = 0.3 * 100 N.
+    res = torque_distribution(flat_side(), 80.0, -100.0, 0.0, mu=0.3, tau_sat_nm=20.0)
+    assert not res.feasible
+    labels = res.conflicts()
+    assert 1 <= len(labels) <= 3
+    assert all(label.split(": ")[1] in CONSTRAINT_NAMES for label in labels)
+    assert set(labels) <= {"8: T1>=-mu1*N1", "10: T2>=-mu2*N2", "12: T3>=-mu3*N3"}
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(objective="speed"), "objective"),
+    (dict(mu=0.0), "mu must be > 0"),
+    (dict(tau_sat_nm=-1.0), "tau_sat_nm must be > 0"),
+    (dict(tau_sat_nm=np.inf), "finite"),
+    (dict(power_weights_w_per_nm2=[1.0, 0.0, 1.0]), "weights"),
+    (dict(rtol=-1.0), "rtol"),
+])
+def test_distribution_rejects_bad_arguments(kwargs, message):
+    args = dict(mu=0.5, tau_sat_nm=2.0)
+    args.update(kwargs)
+    with pytest.raises(StaticsError, match=message):
+        torque_distribution(flat_side(), 0.0, -100.0, 0.0, **args)
+
+
+# ---------------------------------------------------------------------------------------------------- 3.5 measures
+def test_torque_saturation_ratio():
+    assert_allclose(torque_saturation_ratio([-1.0, 0.5, 2.0], 2.0), [0.5, 0.25, 1.0], rtol=0)
+    with pytest.raises(StaticsError):
+        torque_saturation_ratio([1.0], 0.0)
+
+
+def test_slip_ratio_including_unloaded_wheels():
+    s = slip_ratio([3.0, -3.0, 0.0, 2.0, -2.0], [10.0, 10.0, 0.0, 0.0, 0.0], 0.5)
+    assert_allclose(s[:3], [0.6, -0.6, 0.0], rtol=1e-15)
+    assert s[3] == np.inf and s[4] == -np.inf
+    with pytest.raises(StaticsError, match="normal_forces_n must be >= 0"):
+        slip_ratio([1.0], [-1.0], 0.5)
+    with pytest.raises(StaticsError, match="mu must be > 0"):
+        slip_ratio([1.0], [1.0], 0.0)
+
+
+def test_power_and_weights_follow_3_38_to_3_41():
+    # R = 8 ohm, n = 501, k = 0.011 N m / A: tau = 0.7 N m needs i = 0.7 / (501 * 0.011) A.
+    current = 0.7 / (501 * 0.011)
+    assert_allclose(power_w([0.7, 0.0, -0.7], 8.0, 501.0, 0.011), 2 * 8.0 * current ** 2, rtol=1e-14)
+    w = motor_power_weights([8.0, 8.0, 4.0], 501.0, [0.011, 0.011, 0.022])
+    assert_allclose(w, 8.0 / (501 * 0.011) ** 2 * np.array([1.0, 1.0, 0.125]), rtol=1e-14)
+    torques = np.array([[0.3, -0.2, 0.1], [0.0, 0.5, 0.5]])
+    assert_allclose(power_w(torques, [8.0, 8.0, 4.0], 501.0, [0.011, 0.011, 0.022]),
+                    np.sum(w * torques ** 2, axis=1), rtol=1e-14)
+    with pytest.raises(StaticsError):
+        power_w(1.0, 8.0, 501.0, 0.011)
+    with pytest.raises(StaticsError):
+        motor_power_weights(8.0, 0.0, 0.011)
