@@ -36,8 +36,9 @@ objectives, every one vectorised over leading batch dimensions:
     where three ratios of different wheels are equal (the three lines ``s_i T_i - t mu_i N_i = 0`` concurrent: a
     cubic in ``t``), or the point ``T_i = N_i = 0`` common to the ratio lines of wheel ``i``. Enumerating these
     candidates (roots of the cubics on ``[0, 1]`` to machine precision) and keeping the feasible one of least
-    ratio gives ``t*`` exactly. Among the optimal distributions the one of least power is returned (an exact
-    power minimisation over ``X*``); a wheel with ``N_i = T_i = 0`` counts as ratio 0.
+    ratio gives ``t*`` exactly. When ``X*`` is more than that point (its active constraints there do not
+    positively span the plane), the distribution of least power in ``X*`` is returned (the exact ``power``
+    enumeration on ``X*``). A wheel with ``N_i = T_i = 0`` counts as ratio 0.
 ``thesis``
     The heuristic of 3.4.2 as written, kept for comparison: the unconstrained power minimiser if feasible;
     if it violates exactly one constraint, the point of that constraint's line closest to it (Euclidean in
@@ -656,6 +657,7 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
     x_out = np.full((bsize, 2), np.nan)
     feasible = np.zeros(bsize, dtype=bool)
     produced = np.zeros(bsize, dtype=bool)
+    active = np.zeros((bsize, _NC), dtype=bool)
     conflicting = np.zeros((bsize, _NC), dtype=bool)
     for start in range(0, bsize, _CHUNK):
         sl = slice(start, min(start + _CHUNK, bsize))
@@ -678,13 +680,13 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
             sub = _Side(matrix[sl][idx], offset[sl][idx], mu_f[sl][idx], tau_lim[sl][idx], w_t[sl][idx],
                         tol[sl][idx])
             conflicting[start + idx] = _conflicts(sub)
-        feasible[sl] = made & _feasible_points(blk.a, blk.c, blk.tol, np.where(made[:, None], x, 0.0)[:, None, :],
-                                               made[:, None])[:, 0]
+        slack = _slack(blk.a, blk.c, np.where(made[:, None], x, 0.0)[:, None, :])[:, 0]
+        feasible[sl] = made & np.all(slack <= blk.tol[:, None], axis=1)
+        active[sl] = made[:, None] & (np.abs(slack) <= blk.tol[:, None])
 
     # Forces and measures at the chosen points.
-    t12 = x_out
-    y = np.einsum("bij,bj->bi", matrix, np.where(produced[:, None], t12, 0.0)) + offset
-    traction = np.concatenate([t12, y[:, :1]], axis=1)
+    y = np.einsum("bij,bj->bi", matrix, np.where(produced[:, None], x_out, 0.0)) + offset
+    traction = np.concatenate([x_out, y[:, :1]], axis=1)
     normal = y[:, 1:]
     traction = np.where(produced[:, None], traction, np.nan)
     normal = np.where(produced[:, None], normal, np.nan)
@@ -694,13 +696,6 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
         ratio = _ratio(np.abs(np.where(produced[:, None], traction, 0.0)), np.where(produced[:, None], normal, 1.0),
                        mu_f, tol[:, None])
     max_ratio = np.where(produced, np.max(ratio, axis=1), np.nan)
-    active = np.zeros((bsize, _NC), dtype=bool)
-    for start in range(0, bsize, _CHUNK):
-        sl = slice(start, min(start + _CHUNK, bsize))
-        blk = _Side(matrix[sl], offset[sl], mu_f[sl], tau_lim[sl], w_t[sl], tol[sl])
-        with np.errstate(invalid="ignore"):
-            sl_slack = _slack(blk.a, blk.c, np.where(produced[sl, None], x_out[sl], 0.0)[:, None, :])[:, 0]
-        active[sl] = (np.abs(sl_slack) <= blk.tol[:, None]) & produced[sl, None]
     value = power if objective != "traction" else max_ratio
     value = np.where(produced, value, np.nan)
     power = np.where(produced, power, np.nan)

@@ -29,14 +29,17 @@ rocker-body pivot, flat ground gives the 60 % / 30 % / 10 % rear / middle / fron
 for that case (4.3.1): this puts the rocker pivot midway between rear and middle axles and the bogie pivot a
 quarter of the bogie wheelbase ahead of the middle axle; pivot heights 0.14 m and 0.06 m above the axles give the
 rocker pivot 0.19 m above ground (body underside near the published 6 in clearance). Masses (5.3 kg in all) are
-assumed: body 2.5 kg, wheels with motor and 501:1 gear head 0.30 kg each, rockers 0.30 kg, bogies 0.20 kg.
+assumed: body 2.5 kg, wheels with motor and 501:1 gear head 0.30 kg each, rockers 0.30 kg, bogies 0.20 kg; the
+body's centre of mass is placed so that the rover's is above the middle axles (equal front and rear loads), which
+keeps the rover from tipping backwards on the 3 in step of figure 5-7.
 
 ``lsr1``: JPL's LSR-1 (2.2.3). Published: 7 kg, 0.97 m long, 0.70 m wide, 0.20 m wheel diameter, 0.29 m ground
 clearance, a 1 kg, 0.7 m three-degree-of-freedom arm. Derived: the same linkage proportions as ``fsrl`` (the lab
 rover is its kinematic scale model) scaled to a 0.77 m wheelbase; wheel width 0.10 m and track 0.60 m (from the
 0.70 m width); pivot heights 0.30 m and 0.15 m above the axles (rocker pivot 0.40 m above ground, body underside
 near 0.29 m); masses split as body 3.2 kg, wheels 0.35 kg each, rockers 0.25 kg, bogies 0.10 kg, arm 1.0 kg
-(0.35 m + 0.35 m links), totalling the published 7 kg.
+(0.35 m + 0.35 m links, stowed folded over the body's front), totalling the published 7 kg; the body's centre of
+mass is placed so that the rover's lies near the middle axles.
 """
 
 from __future__ import annotations
@@ -387,7 +390,9 @@ class RoverGeometry:
 
 
 def _fsrl() -> RoverGeometry:
-    mass = MassDistribution(body_mass_kg=2.5, body_com_m=(0.0, 0.0, 0.02), wheel_mass_kg=0.30,
+    # Body centre of mass 0.068 m ahead of the rocker pivots: the rover's centre of mass is then above the middle
+    # axles (equal front and rear loads, 4.3.1) rather than at the pivots (the 60/30/10 case).
+    mass = MassDistribution(body_mass_kg=2.5, body_com_m=(0.068, 0.0, 0.02), wheel_mass_kg=0.30,
                             rocker_mass_kg=0.30, bogie_mass_kg=0.20)
     s = 0.1278
     return RoverGeometry.from_layout(
@@ -399,7 +404,7 @@ def _lsr1() -> RoverGeometry:
     arm = Manipulator(base_position_m=(0.20, 0.0, 0.05), upper_arm_length_m=0.35, forearm_length_m=0.35,
                       upper_arm_mass_kg=0.45, forearm_mass_kg=0.35, tool_mass_kg=0.20,
                       joint_angles_rad=(0.0, 0.3, -2.2))
-    mass = MassDistribution(body_mass_kg=3.2, body_com_m=(0.0, 0.0, 0.03), wheel_mass_kg=0.35,
+    mass = MassDistribution(body_mass_kg=3.2, body_com_m=(0.12, 0.0, 0.03), wheel_mass_kg=0.35,
                             rocker_mass_kg=0.25, bogie_mass_kg=0.10, manipulator=arm)
     s = 0.385
     return RoverGeometry.from_layout(

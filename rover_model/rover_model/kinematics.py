@@ -71,6 +71,9 @@ WHEEL_NAMES = ("rear_right", "middle_right", "front_right", "rear_left", "middle
 #: pivot, measured from their flat-ground directions, rad.
 SWEEP_HALF_RANGE_RAD = math.radians(75.0)
 _EPS = 1e-12
+# Tie-break margins: circles whose contacts agree this closely count as touching together.
+_TIE_M = 1e-12
+_TIE_RAD = 1e-12
 #: With ``contact="plane"``, a closure residual below this fraction of the wheel diameter is accepted when the
 #: iteration cycles between facets (the single-plane model has no exact solution there).
 PLANE_RESOLUTION_FRACTION = 1e-3
@@ -324,6 +327,23 @@ def _window_cells(terrain: Terrain, fr: _Frames, a_lo, a_hi, eta_lo, eta_hi):
     return r0, c0, nr, nc
 
 
+_TRIANGLES: dict = {}
+
+
+def _window_triangles(nr: int, nc: int) -> np.ndarray:
+    """Vertex indices (T, 3) of the facets of an nr x nc block of cells, in the block's raveled vertex grid."""
+    key = (nr, nc)
+    tri = _TRIANGLES.get(key)
+    if tri is None:
+        i, j = np.meshgrid(np.arange(nr), np.arange(nc), indexing="ij")
+        v00 = (i * (nc + 1) + j).ravel()
+        v01, v10, v11 = v00 + 1, v00 + nc + 1, v00 + nc + 2
+        # Lower-left triangles (00, 01, 10) and upper-right ones (11, 10, 01), as in Terrain.height.
+        tri = np.concatenate([np.stack([v00, v01, v10], -1), np.stack([v11, v10, v01], -1)])
+        _TRIANGLES[key] = tri
+    return tri
+
+
 def _sections(terrain: Terrain, fr: _Frames, d_side, offsets, a_lo, a_hi, eta_lo, eta_hi) -> _Sections:
     """Exact sections, by the planes ``y''.p = d_side + offsets[k]``, of the facets in a window of the map."""
     h = terrain.spacing_m
@@ -333,26 +353,24 @@ def _sections(terrain: Terrain, fr: _Frames, d_side, offsets, a_lo, a_hi, eta_lo
     r0, c0, nr, nc = _window_cells(terrain, fr, a_lo, a_hi, eta_lo, eta_hi)
     rows = r0[..., None] + np.arange(nr + 1)            # (N, S, nr+1)
     cols = c0[..., None] + np.arange(nc + 1)            # (N, S, nc+1)
-    z = np.take(heights.ravel(), rows[..., :, None] * n_cols + cols[..., None, :])
-    x = (x0 + cols * h)[..., None, :]
-    y = (y0 + rows * h)[..., :, None]
-    xpp, ypp, zpp = (v[:, None, None, None, :] for v in (fr.xpp, fr.ypp, fr.zpp))
-    va = x * xpp[..., 0] + y * xpp[..., 1]
+    n, n_s = rows.shape[:2]
+    z = np.take(heights.ravel(), rows[..., :, None] * n_cols + cols[..., None, :]).reshape(n, n_s, -1)
+    x = np.broadcast_to((x0 + cols * h)[..., None, :], (n, n_s, nr + 1, nc + 1)).reshape(n, n_s, -1)
+    y = np.broadcast_to((y0 + rows * h)[..., :, None], (n, n_s, nr + 1, nc + 1)).reshape(n, n_s, -1)
+    xpp, ypp, zpp = (v[:, None, None, :] for v in (fr.xpp, fr.ypp, fr.zpp))
     vd = x * ypp[..., 0] + y * ypp[..., 1] + z * ypp[..., 2]
-    vb = x * zpp[..., 0] + y * zpp[..., 1] + z * zpp[..., 2]
-
-    def corners(arr):
-        c00, c01, c10, c11 = arr[..., :-1, :-1], arr[..., :-1, 1:], arr[..., 1:, :-1], arr[..., 1:, 1:]
-        # Lower-left triangles (00, 01, 10) and upper-right ones (11, 10, 01): (N, S, T, 3)
-        t0 = np.stack([c00, c01, c10], -1).reshape(*arr.shape[:-2], -1, 3)
-        t1 = np.stack([c11, c10, c01], -1).reshape(*arr.shape[:-2], -1, 3)
-        return np.concatenate([t0, t1], axis=-2)
-
-    ta, td, tb = corners(va), corners(vd), corners(vb)
+    tri = _window_triangles(nr, nc)
     offsets = np.asarray(offsets)
+    td = vd[..., tri]                                           # (N, S, T, 3)
     # Keep the facets that any of the circle planes crosses.
     cand = (td.max(-1) >= (d_side + offsets[0])[..., None]) & (td.min(-1) <= (d_side + offsets[-1])[..., None])
-    cand, ta, td, tb = _compact(cand, ta, td, tb)
+    keep = max(1, int(cand.sum(-1).max()))
+    order = np.argsort(~cand, axis=-1, kind="stable")[..., :keep]
+    cand = np.take_along_axis(cand, order, -1)
+    vidx = tri[order].reshape(n, n_s, -1)                       # (N, S, K*3)
+    ta = np.take_along_axis(x * xpp[..., 0] + y * xpp[..., 1], vidx, -1).reshape(n, n_s, keep, 3)
+    tb = np.take_along_axis(x * zpp[..., 0] + y * zpp[..., 1] + z * zpp[..., 2], vidx, -1).reshape(n, n_s, keep, 3)
+    td = np.take_along_axis(vd, vidx, -1).reshape(n, n_s, keep, 3)
     planes = d_side[..., None] + offsets                       # (N, S, P)
     sv = td[:, :, None] - planes[..., None, None]              # (N, S, P, K, 3)
     ta = ta[:, :, None]
@@ -366,18 +384,17 @@ def _sections(terrain: Terrain, fr: _Frames, d_side, offsets, a_lo, a_hi, eta_lo
     eb = tb + t * (tb[..., nxt] - tb)
     c0_, c1_, c2_ = cross[..., 0], cross[..., 1], cross[..., 2]
     valid = ((c0_ & c1_) | (c1_ & c2_) | (c0_ & c2_)) & cand[:, :, None]
-    first = np.where(c0_, 0, 1)[..., None]
-    second = np.where(c2_, 2, 1)[..., None]
-    pa = np.take_along_axis(ea, first, -1)[..., 0]
-    pb = np.take_along_axis(eb, first, -1)[..., 0]
-    qa = np.take_along_axis(ea, second, -1)[..., 0]
-    qb = np.take_along_axis(eb, second, -1)[..., 0]
+    # The two crossed edges: (0, 1), (1, 2) or (0, 2).
+    pa = np.where(c0_, ea[..., 0], ea[..., 1])
+    pb = np.where(c0_, eb[..., 0], eb[..., 1])
+    qa = np.where(c2_, ea[..., 2], ea[..., 1])
+    qb = np.where(c2_, eb[..., 2], eb[..., 1])
     swap = qa < pa
     pa, qa = np.where(swap, qa, pa), np.where(swap, pa, qa)
     pb, qb = np.where(swap, qb, pb), np.where(swap, pb, qb)
-    n, s_, p_, k_ = valid.shape
-    plane = np.broadcast_to(np.arange(p_)[:, None], (n, s_, p_, k_))
-    flat = [v.reshape(n, s_, p_ * k_) for v in (valid, pa, pb, qa, qb, plane)]
+    p_, k_ = valid.shape[2:]
+    plane = np.broadcast_to(np.arange(p_)[:, None], (n, n_s, p_, k_))
+    flat = [v.reshape(n, n_s, p_ * k_) for v in (valid, pa, pb, qa, qb, plane)]
     valid, pa, pb, qa, qb, plane = _compact(*flat)
     return _Sections(pa, pb, qa, qb, valid, plane)
 
@@ -412,18 +429,35 @@ def _facet_lines_at(terrain: Terrain, fr: _Frames, planes, pa, pb):
     n_rows, n_cols = terrain.heights_m.shape
     zc_t, gx_t, gy_t = _facet_table(terrain)
     xpp, ypp, zpp = (v[:, None, None, :] for v in (fr.xpp, fr.ypp, fr.zpp))
-    u = np.clip((pa * xpp[..., 0] + planes * ypp[..., 0] + pb * zpp[..., 0] - x0) / h, 0.0, n_cols - 1.0)
-    v = np.clip((pa * xpp[..., 1] + planes * ypp[..., 1] + pb * zpp[..., 1] - y0) / h, 0.0, n_rows - 1.0)
+    # Grid coordinates of the points (x'' is horizontal: xpp[..., 2] = 0).
+    u = pa * (xpp[..., 0] / h) + planes * (ypp[..., 0] / h) + pb * (zpp[..., 0] / h)
+    u -= x0 / h
+    v = pa * (xpp[..., 1] / h) + planes * (ypp[..., 1] / h) + pb * (zpp[..., 1] / h)
+    v -= y0 / h
+    np.clip(u, 0.0, n_cols - 1.0, out=u)
+    np.clip(v, 0.0, n_rows - 1.0, out=v)
     c = np.minimum(u.astype(np.int64), n_cols - 2)
     r = np.minimum(v.astype(np.int64), n_rows - 2)
-    facet = 2 * (r * (n_cols - 1) + c) + ((u - c) + (v - r) > 1.0)
+    u -= c
+    v -= r
+    u += v
+    facet = r * (n_cols - 1)
+    facet += c
+    facet *= 2
+    facet += u > 1.0
     zc, gx, gy = zc_t[facet], gx_t[facet], gy_t[facet]
     # Points a x'' + d y'' + b z'' of the plane z = zc + gx (x - xc) + gy (y - yc): linear in (a, b).
-    ka = xpp[..., 2] - gx * xpp[..., 0] - gy * xpp[..., 1]
+    ka = -(gx * xpp[..., 0] + gy * xpp[..., 1])
     kb = zpp[..., 2] - gx * zpp[..., 0] - gy * zpp[..., 1]
-    k0 = planes * (ypp[..., 2] - gx * ypp[..., 0] - gy * ypp[..., 1]) - zc + gx * (x0 + c * h) + gy * (y0 + r * h)
+    k0 = planes * (ypp[..., 2] - gx * ypp[..., 0] - gy * ypp[..., 1])
+    k0 -= zc
+    k0 += gx * (x0 + c * h)
+    k0 += gy * (y0 + r * h)
     inv = 1.0 / np.sqrt(ka * ka + kb * kb)
-    return ka * inv, kb * inv, k0 * inv
+    ka *= inv
+    kb *= inv
+    k0 *= inv
+    return ka, kb, k0
 
 
 def _plane_lines(terrain: Terrain, fr: _Frames, d_side, offsets, ca, cb, r):
@@ -442,8 +476,8 @@ def _plane_lower(lines, plane, a_c, r):
     ka, kb, k0 = lines
     A = a_c[..., None]
     bc = (r - k0 - ka * A) / kb
-    idx = np.argmax(bc, axis=-1)[..., None]
-    b = _pick(bc, idx)
+    idx = np.argmax(bc - _TIE_M * np.abs(plane - 1), axis=-1)[..., None]
+    b = np.max(bc, axis=-1)
     return b, A[..., 0] - r * _pick(ka, idx), b - r * _pick(kb, idx), plane[idx[..., 0]]
 
 
@@ -463,8 +497,8 @@ def _plane_sweep(lines, plane, oa, ob, length, phi_up, direction, span_rad, r):
     t = np.arctan2(direction * (cu * uy - su * ux), cu * ux + su * uy)
     t = np.where(t < 0.0, t + 2.0 * math.pi, t)
     t = np.where(np.abs(rho) <= 1.0, t, np.inf)
-    idx = np.argmin(t, axis=-1)[..., None]
-    t_best = _pick(t, idx)
+    idx = np.argmin(t + _TIE_RAD * np.abs(plane - 1), axis=-1)[..., None]
+    t_best = np.min(t, axis=-1)
     found = t_best <= span_rad
     phi_best = phi_up + direction * np.where(found, t_best, 0.0)
     ca = oa + length * np.cos(phi_best) - r * _pick(ka, idx)
@@ -498,8 +532,9 @@ def _lower_onto(sec: _Sections, a_c, r):
         best = np.where(better, cand, best)
         best_a = np.where(better, ea, best_a)
         best_b = np.where(better, eb, best_b)
-    idx = np.argmax(best, axis=-1)[..., None]
-    return _pick(best, idx), _pick(best_a, idx), _pick(best_b, idx), _pick(sec.plane, idx)
+    # Where several circles touch at once (a wheel flat on a plane), report the one nearest the mid-plane.
+    idx = np.argmax(best - _TIE_M * np.abs(sec.plane - 1), axis=-1)[..., None]
+    return np.max(best, axis=-1), _pick(best_a, idx), _pick(best_b, idx), _pick(sec.plane, idx)
 
 
 def _sweep_onto(sec: _Sections, oa, ob, length, phi_up, direction, span_rad, r):
@@ -534,8 +569,9 @@ def _sweep_onto(sec: _Sections, oa, ob, length, phi_up, direction, span_rad, r):
         best = np.where(better, cand, best)
         best_a = np.where(better, ea, best_a)
         best_b = np.where(better, eb, best_b)
-    idx = np.argmin(best, axis=-1)[..., None]
-    t_best = _pick(best, idx)
+    # Where several circles touch at once, report the one nearest the mid-plane (the angle is the earliest).
+    idx = np.argmin(best + _TIE_RAD * np.abs(sec.plane - 1), axis=-1)[..., None]
+    t_best = np.min(best, axis=-1)
     found = t_best <= span_rad
     blocked = _clearance(sec, oa + length * np.cos(phi_up), ob + length * np.sin(phi_up)) < r - 1e-12
     phi_best = phi_up + direction * np.where(found, t_best, 0.0)
@@ -633,7 +669,7 @@ class _SideSolver:
         if self.contact == "plane":
             guess = prev_phi if prev_phi is not None else phi_up + direction * SWEEP_HALF_RANGE_RAD
             out = None
-            for _ in range(1 if prev_phi is not None else 2):
+            for _ in range(1):
                 lines, plane = _plane_lines(self.terrain, fr, d_side, self.sg.offsets, oa + length * np.cos(guess),
                                             ob + length * np.sin(guess), r)
                 out = _plane_sweep(lines, plane, oa, ob, length, phi_up, direction, span, r)
@@ -677,7 +713,7 @@ class _SideSolver:
             else:
                 guess_b = prev.mb
                 na, nb = normals[1]
-            for _ in range(1 if prev is not None else 2):
+            for _ in range(1):
                 lines, plane = _plane_lines(self.terrain, fr, d_side, sg.offsets, a_mid, guess_b, r)
                 mb, mca, mcb, mpl = _plane_lower(lines, plane, a_mid, r)
                 guess_b = mb
@@ -956,9 +992,12 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
             jac_now = jac + upd[:, :, None] * du[:, None, :] * scale[:, None, None]
             worse = np.abs(f_now).max(-1) > 0.9 * np.abs(f_prev).max(-1)
             jac_now = np.where(worse[:, None, None], j0, jac_now)
-        det = np.linalg.det(jac_now)
-        jac_now = np.where((np.abs(det) > 1e-6 * w)[:, None, None], jac_now, j0)
-        step = -np.linalg.solve(jac_now, f_now[..., None])[..., 0]
+        step, det = _solve3(jac_now, f_now)
+        bad = ~(np.abs(det) > 1e-6 * w)
+        if bad.any():
+            jac_now = np.where(bad[:, None, None], j0, jac_now)
+            step, _ = _solve3(jac_now, f_now)
+        step = -step
         step = np.clip(step, [-r, -0.2, -r], [r, 0.2, r])
         jac, u_prev, f_prev = jac_now, u_now, f_now
         move = act & ~done
@@ -975,6 +1014,39 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
     limit = max(tol, plane_resolution) if contact == "plane" else tol
     status = np.where((status == 0) & ~(residual <= limit), PostureStatus.NOT_CONVERGED, status)
     return _assemble(terrain, geometry, sg, x, y, yaw, theta, d, sol, status, residual, iterations)
+
+
+def _solve3(m, f):
+    """Solve m x = f for stacks of 3 x 3 systems by Cramer's rule; returns x (N, 3) and det (N,)."""
+    a, b, c = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    d, e, g = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    h, i, k = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    co0 = e * k - g * i
+    co1 = g * h - d * k
+    co2 = d * i - e * h
+    det = a * co0 + b * co1 + c * co2
+    inv = 1.0 / np.where(det != 0.0, det, 1.0)
+    f0, f1, f2 = f[:, 0], f[:, 1], f[:, 2]
+    x0 = (co0 * f0 + (c * i - b * k) * f1 + (b * g - c * e) * f2) * inv
+    x1 = (co1 * f0 + (a * k - c * h) * f1 + (c * d - a * g) * f2) * inv
+    x2 = (co2 * f0 + (b * h - a * i) * f1 + (a * e - b * d) * f2) * inv
+    return np.stack([x0, x1, x2], -1), det
+
+
+def _facet_normals(terrain: Terrain, x, y):
+    """Unit upward normals of the facets under map points (as Terrain.normal), from the facet table."""
+    h = terrain.spacing_m
+    x0, y0 = terrain.origin_m
+    n_rows, n_cols = terrain.heights_m.shape
+    _, gx_t, gy_t = _facet_table(terrain)
+    u = np.clip((x - x0) / h, 0.0, n_cols - 1.0)
+    v = np.clip((y - y0) / h, 0.0, n_rows - 1.0)
+    c = np.minimum(u.astype(np.int64), n_cols - 2)
+    r = np.minimum(v.astype(np.int64), n_rows - 2)
+    facet = 2 * (r * (n_cols - 1) + c) + ((u - c) + (v - r) > 1.0)
+    gx, gy = gx_t[facet], gy_t[facet]
+    inv = 1.0 / np.sqrt(1.0 + gx * gx + gy * gy)
+    return np.stack([-gx * inv, -gy * inv, inv], -1)
 
 
 def _nominal_footprint_inside(terrain: Terrain, geometry: RoverGeometry, x, y, yaw) -> np.ndarray:
@@ -1053,8 +1125,7 @@ def _assemble_values(terrain, geometry, sg, x, y, yaw, theta, d, sol, status, re
     ok = status == 0
     cpx = np.where(ok[:, None], contact_points[..., 0], terrain.x_min_m)
     cpy = np.where(ok[:, None], contact_points[..., 1], terrain.y_min_m)
-    ground_normals = terrain.normal(np.clip(cpx, terrain.x_min_m, terrain.x_max_m),
-                                    np.clip(cpy, terrain.y_min_m, terrain.y_max_m))
+    ground_normals = _facet_normals(terrain, cpx, cpy)
     rot = rotation_matrix(yaw, theta, pitch)
     body = (pivots[:, 0] + pivots[:, 2]) / 2.0
     out = dict(body_position_m=body, roll_rad=theta.copy(), pitch_rad=pitch, joint_angles_rad=joint,

@@ -59,14 +59,22 @@ touches; the x'' balance always gives ``force_x_n``. What those links do is repo
 ``unbalanced_moment_nm``; they start to rotate. The thesis's statement that the system "is still solvable"
 (4.2.2) leaves this open; this is the reading used here.
 
-All ``4**3 = 64`` state combinations are solved exactly (each a linear system of at most 3 unknowns after
-eliminating ``force_x_n``) and checked; the answer is a consistent one. Uniqueness is not guaranteed: with
-``mu_d < mu_s`` a wheel between the two limits can both stick and slip, and friction complementarity problems
-can have several solutions in general. Ties are broken deterministically in favour of the ground holding for
-as long as it can: fewest lifted wheels, then fewest slipping wheels, then the order rear to front of
-``STICK, SLIP_FORWARD, SLIP_BACKWARD, LIFTED``. The number of consistent combinations is reported; if none is
-consistent (possible in principle, never seen on the configurations tried), the combination with the smallest
-total violation is returned with ``consistent = False``.
+Each state combination (``4**3 = 64``) is a linear system of at most three unknowns once ``force_x_n`` is
+eliminated, solved exactly (Cramer's rule, batched). Uniqueness is not guaranteed: with ``mu_d < mu_s`` a wheel
+between the two limits can both stick and slip, and friction complementarity problems can have several
+solutions, or none, in general. The combinations are therefore examined in a fixed order of preference, the
+ground holding for as long as it can: fewest lifted wheels, then fewest slipping wheels, then the
+lexicographic order of the (rear, middle, front) states with ``STICK < SLIP_FORWARD < SLIP_BACKWARD < LIFTED``;
+the first consistent one is the answer (``count_consistent=True`` checks every combination and reports how many
+are consistent). If none is, the combination with the least total violation is returned with
+``consistent = False``; this happens where the bogie cannot hold by itself (its normal forces do not meet in
+its stability region, thesis 4.3.3). On the random rough-terrain sides of ``bench/bench_distribution.py``, with
+``mu_s = mu_d`` 99.9 % of the answers are unique and none is missing; with ``mu_d = 0.5 < mu_s = 0.6`` about
+10 % have a second consistent combination (a wheel in the stick/slip overlap) and 1 in 10^4 has none.
+
+Unlike the thesis's algorithm (figure 4-1), which lifts a wheel as soon as the sticking solution gives it a
+negative normal force, a wheel whose own traction would unload it slips first: its traction falls with its load,
+so a wheel cannot lift itself.
 
 Thesis equations 4-2/4-3 (the matrix M and vector X) print ``+F_z^i z_x`` in the third row and omit ``F_z^i``
 from the second; both disagree with 3-28/3-29 and B-1, which this module follows.
@@ -649,7 +657,9 @@ def planar_response(side: PlanarSide, torques_nm, force_z_n, moment_y_nm, *, mu_
     combinations of wheel states (stick, slip forward, slip backward, lifted) in order of preference (fewest
     lifted, then fewest slipping wheels) and returns the first consistent one (module docstring). Unlike the
     thesis's algorithm, which lowers a slipping wheel's traction in small steps until ``|T| = mu N``, a
-    slipping wheel here carries exactly ``mu_d N``.
+    slipping wheel here carries exactly ``mu_d N`` (the stepwise lowering can also overshoot when two slips are
+    coupled, leaving a wheel inside its friction cone with a traction that is neither ``tau / r`` nor
+    ``mu N``).
 
     Parameters
     ----------

@@ -25,9 +25,9 @@ edge, its margins are zero and its ``degenerate`` flag is set.
 
 Large batches are processed in column blocks with a fixed number of numpy
 calls per block.  When the cyclic order of the contacts round the footprint
-is known (for a rocker-bogie: rear right, middle right, front right, front
-left, middle left, rear left), passing it as ``cyclic_order`` skips the
-angular sort; poses where the order does not hold are detected and sorted.
+is known (``ROCKER_BOGIE_CYCLIC_ORDER`` for the six wheels in the project's
+order), passing it as ``cyclic_order`` skips the angular sort; poses where
+the order does not hold are detected and sorted.
 
 Frames follow REP 103 (x forward, y left, z up); lengths are in metres, forces
 in newtons, moments in newton metres and angles in radians.
@@ -54,6 +54,10 @@ __all__ = [
     "force_angle_stability",
     "normalised_margin",
     "thesis_angle_margin",
+    "StabilityMargins",
+    "stability_margin",
+    "EARTH_GRAVITY_M_S2",
+    "MARS_GRAVITY_M_S2",
 ]
 
 #: Default distance below which a contact counts as lying on a hull edge or on
@@ -61,9 +65,10 @@ __all__ = [
 DEFAULT_TOLERANCE_M = 1e-9
 
 #: Counter-clockwise order (seen from above, x forward, y left) of a
-#: rocker-bogie's six contacts given as rear right, middle right, front right,
-#: front left, middle left, rear left.
-ROCKER_BOGIE_CYCLIC_ORDER = (0, 1, 2, 3, 4, 5)
+#: rocker-bogie's six contacts given in the project's wheel order (rear right,
+#: middle right, front right, rear left, middle left, front left): rear right,
+#: middle right, front right, front left, middle left, rear left.
+ROCKER_BOGIE_CYCLIC_ORDER = (0, 1, 2, 5, 4, 3)
 
 # Number of array elements (poses times contacts) handled per block.
 _BLOCK_ELEMENTS = 1 << 15
@@ -264,7 +269,7 @@ class ThesisAngleMarginResult:
 def support_polygon(
     contact_points_m,
     *,
-    up=(0.0, 0.0, 1.0),
+    up=None,
     in_contact=None,
     cyclic_order=None,
     tolerance_m: float = DEFAULT_TOLERANCE_M,
@@ -323,7 +328,7 @@ def support_polygon_margin(
     contact_points_m,
     com_m,
     *,
-    up=(0.0, 0.0, 1.0),
+    up=None,
     in_contact=None,
     cyclic_order=None,
     tolerance_m: float = DEFAULT_TOLERANCE_M,
@@ -338,8 +343,11 @@ def support_polygon_margin(
 
     Parameters
     ----------
-    contact_points_m : array_like, shape (..., n, 3)
-        Wheel-ground contact points, m.
+    contact_points_m : array_like, shape (..., n, 3), or SupportPolygon
+        Wheel-ground contact points, m; or the :class:`SupportPolygon` of
+        these contacts from :func:`support_polygon`, whose vertices are then
+        reused instead of computed again (``up``, ``in_contact`` and
+        ``cyclic_order`` come with it and must be left out).
     com_m : array_like, shape (..., 3)
         Centre of mass in the same frame, m.
     up : array_like, shape (..., 3), optional
@@ -364,7 +372,8 @@ def support_polygon_margin(
     RoverModelError
         If an input has the wrong shape or a non-finite value.
     """
-    flat = _prepare(contact_points_m, com_m, None, None, up, in_contact, tolerance_m, cyclic_order)
+    flat = _prepare(contact_points_m, _required("com_m", com_m), None, None, up, in_contact, tolerance_m,
+                    cyclic_order)
     out = _Outputs(flat, per_edge=("distances",),
                    per_pose=(("margin", float), ("signed", float), ("edge", np.intp), ("inside", bool)))
     for block in flat.blocks():
@@ -391,7 +400,7 @@ def force_angle_stability(
     force_n,
     *,
     moment_nm=None,
-    up=(0.0, 0.0, 1.0),
+    up=None,
     in_contact=None,
     cyclic_order=None,
     tolerance_m: float = DEFAULT_TOLERANCE_M,
@@ -415,8 +424,11 @@ def force_angle_stability(
 
     Parameters
     ----------
-    contact_points_m : array_like, shape (..., n, 3)
-        Wheel-ground contact points, m.
+    contact_points_m : array_like, shape (..., n, 3), or SupportPolygon
+        Wheel-ground contact points, m; or the :class:`SupportPolygon` of
+        these contacts from :func:`support_polygon`, whose vertices are then
+        reused instead of computed again (``up``, ``in_contact`` and
+        ``cyclic_order`` come with it and must be left out).
     com_m : array_like, shape (..., 3)
         Centre of mass, m.
     force_n : array_like, shape (..., 3)
@@ -452,7 +464,8 @@ def force_angle_stability(
         centre of mass within ``tolerance_m`` of an axis, or a net force
         parallel to an axis with no moment about it.
     """
-    flat = _prepare(contact_points_m, com_m, force_n, moment_nm, up, in_contact, tolerance_m, cyclic_order)
+    flat = _prepare(contact_points_m, _required("com_m", com_m), _required("force_n", force_n), moment_nm, up,
+                    in_contact, tolerance_m, cyclic_order)
     out = _Outputs(flat, per_edge=("angles", "weighted"),
                    per_pose=(("min_angle", float), ("angle_edge", np.intp),
                              ("measure", float), ("measure_edge", np.intp)))
@@ -545,8 +558,11 @@ def thesis_angle_margin(
 
     Parameters
     ----------
-    contact_points_m : array_like, shape (..., n, 3)
-        Wheel-ground contact points, m.
+    contact_points_m : array_like, shape (..., n, 3), or SupportPolygon
+        Wheel-ground contact points, m; or the :class:`SupportPolygon` of
+        these contacts from :func:`support_polygon`, whose vertices are then
+        reused instead of computed again (``up``, ``in_contact`` and
+        ``cyclic_order`` come with it and must be left out).
     com_m : array_like, shape (..., 3)
         Centre of mass, m.
     gravity_dir : array_like, shape (..., 3)
@@ -581,10 +597,11 @@ def thesis_angle_margin(
         If gravity is zero or parallel to an edge, or the centre of mass lies
         on an edge.
     """
-    gravity = _finite_array("gravity_dir", gravity_dir, (3,))
-    if up is None:
+    gravity = _finite_array("gravity_dir", _required("gravity_dir", gravity_dir), (3,))
+    if up is None and not isinstance(contact_points_m, SupportPolygon):
         up = -gravity
-    flat = _prepare(contact_points_m, com_m, gravity, None, up, in_contact, tolerance_m, cyclic_order)
+    flat = _prepare(contact_points_m, _required("com_m", com_m), gravity, None, up, in_contact, tolerance_m,
+                    cyclic_order)
     with_nominal = nominal_angles_rad is not None
     if with_nominal:
         nominal = _float_array("nominal_angles_rad", nominal_angles_rad)
@@ -648,6 +665,7 @@ class _Flat:
     active: np.ndarray  # (size, n) bool
     tolerance_m: float
     cyclic_order: np.ndarray | None  # (n,) int
+    given: tuple | None  # (is_vertex, next_vertex with own index, spanning, area) of a polygon passed in
 
     def blocks(self):
         step = max(1, _BLOCK_ELEMENTS // self.n)
@@ -660,6 +678,12 @@ def _float_array(name, value):
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise RoverModelError(f"{name} must be an array of real numbers; got {value!r}.") from exc
+
+
+def _required(name, value):
+    if value is None:
+        raise RoverModelError(f"{name} is required; got None.")
+    return value
 
 
 def _finite_array(name, value, trailing):
@@ -684,6 +708,16 @@ def _prepare(points, com, force, moment, up, in_contact, tolerance_m, cyclic_ord
     if not (isinstance(tolerance_m, (int, float, np.floating, np.integer)) and not isinstance(tolerance_m, bool)
             and np.isfinite(tolerance_m) and tolerance_m > 0.0):
         raise RoverModelError(f"tolerance_m must be a finite positive length in metres; got {tolerance_m!r}.")
+    polygon = points if isinstance(points, SupportPolygon) else None
+    if polygon is not None:
+        if up is not None or in_contact is not None or cyclic_order is not None:
+            raise RoverModelError("up, in_contact and cyclic_order come with the SupportPolygon passed as "
+                                  "contact_points_m; leave them out.")
+        points, up = polygon.contact_points_m, polygon.basis[..., 2, :]
+        if up.ndim > 1 and up.size and (up == up.reshape(-1, 3)[0]).all():
+            up = up.reshape(-1, 3)[0]  # one plane for every pose: keep the cheaper shared basis
+    elif up is None:
+        up = (0.0, 0.0, 1.0)
     pts = _finite_array("contact_points_m", points, (None, 3))
     n = pts.shape[-2]
     if n < 1:
@@ -696,15 +730,18 @@ def _prepare(points, com, force, moment, up, in_contact, tolerance_m, cyclic_ord
     else:
         active = np.asarray(in_contact)
         if active.dtype != bool:
-            raise RoverModelError(f"in_contact must be a boolean mask of shape (..., {n}); got dtype {active.dtype}.")
+            raise RoverModelError(f"in_contact must be a boolean mask of shape (..., {n}); "
+                                  f"got dtype {active.dtype}.")
         if active.ndim < 1 or active.shape[-1] != n:
-            raise RoverModelError(f"in_contact must have shape (..., {n}) to match the contacts; got {active.shape}.")
+            raise RoverModelError(f"in_contact must have shape (..., {n}) to match the contacts; "
+                                  f"got {active.shape}.")
     order = None
     if cyclic_order is not None:
         order = np.asarray(cyclic_order)
         if (order.shape != (n,) or not np.issubdtype(order.dtype, np.integer)
                 or not np.array_equal(np.sort(order), np.arange(n))):
-            raise RoverModelError(f"cyclic_order must be a permutation of the {n} contact indices; got {cyclic_order!r}.")
+            raise RoverModelError(f"cyclic_order must be a permutation of the {n} contact indices; "
+                                  f"got {cyclic_order!r}.")
         order = order.astype(np.intp)
     shapes = [pts.shape[:-2], up_arr.shape[:-1], active.shape[:-1]]
     shapes += [a.shape[:-1] for a in arrays.values() if a is not None]
@@ -730,6 +767,11 @@ def _prepare(points, com, force, moment, up, in_contact, tolerance_m, cyclic_ord
     basis = _plane_basis(up_arr / up_norm)
     if basis.ndim > 2:
         basis = flat(basis, (3, 3))
+    given = None
+    if polygon is not None:
+        is_vertex = flat(polygon.is_vertex, (n,))
+        given = (is_vertex, np.where(is_vertex, flat(polygon.next_vertex, (n,)), np.arange(n)),
+                 flat(polygon.spanning_vertex, (n,)), flat(polygon.area_m2, ()))
     return _Flat(
         batch_shape=batch_shape,
         size=size,
@@ -742,6 +784,7 @@ def _prepare(points, com, force, moment, up, in_contact, tolerance_m, cyclic_ord
         active=flat(active, (n,)),
         tolerance_m=float(tolerance_m),
         cyclic_order=order,
+        given=given,
     )
 
 
@@ -968,6 +1011,12 @@ def _block_polygon(flat, block) -> _BlockPolygon:
     n, b = x.shape
     tol = flat.tolerance_m
     order = flat.cyclic_order
+    if flat.given is not None:
+        is_vertex, next_vertex, spanning = (np.ascontiguousarray(a[block].T) for a in flat.given[:3])
+        area = flat.given[3][block]
+        n_vertices = is_vertex.sum(axis=0)
+        return _BlockPolygon(points=points, x=x, y=y, is_vertex=is_vertex, next_vertex=next_vertex,
+                             spanning=spanning, n_vertices=n_vertices, area=area, degenerate=n_vertices < 3)
     if order is None:
         is_vertex, next_vertex, spanning = _hull_sorted(x, y, active, tol)
     else:
@@ -1132,3 +1181,153 @@ class _Outputs:
             area_m2=_read_only(self.area.reshape(shape)),
             degenerate=_read_only((n_vertices < 3).reshape(shape)),
         )
+
+
+# --------------------------------------------------------------------------- rover postures
+
+#: Standard gravity (Earth), m/s^2; Mars's is 3.711 m/s^2.
+EARTH_GRAVITY_M_S2 = 9.80665
+MARS_GRAVITY_M_S2 = 3.711
+
+
+@dataclass(frozen=True)
+class StabilityMargins:
+    """Stability of a rover posture (thesis 3.5.1), for one pose or a batch (shapes ``(...)``).
+
+    Attributes
+    ----------
+    support_margin : ndarray
+        ``S = d_min / d_min^0`` (3-43): the distance from the centre of mass, projected on the horizontal plane, to
+        the nearest edge of the support polygon (3-44, 3-45), over its value on horizontal ground; 0 once the
+        centre of mass leaves the polygon.
+    support_distance_m : ndarray
+        ``d_min``, m (0 outside); ``signed_support_distance_m`` keeps the sign (negative outside).
+    force_angle_margin : ndarray
+        ``S = min_i eta_i / eta_i^nom`` (3-46): the top-heaviness margin, 0 at tip-over, negative beyond.
+    force_angle_rad : ndarray
+        Smallest force angle of Papadopoulos and Rey under the net force on the centre of mass, rad.
+    force_angle_measure : ndarray
+        Their weighted measure ``beta = min_i theta_i |d_i| |f_i|`` (rad N m).
+    tipping_edge : ndarray of int, shape (..., 2)
+        Wheels (wheel order) at the ends of the edge that sets ``force_angle_margin``; -1 when degenerate.
+    center_of_mass_m : ndarray, shape (..., 3)
+        Centre of mass of the whole rover (mass distribution in its configuration), map frame, m.
+    stable : ndarray of bool
+        The rover does not tip (every force angle positive).
+    """
+
+    support_margin: np.ndarray
+    support_distance_m: np.ndarray
+    signed_support_distance_m: np.ndarray
+    force_angle_margin: np.ndarray
+    force_angle_rad: np.ndarray
+    force_angle_measure: np.ndarray
+    tipping_edge: np.ndarray
+    center_of_mass_m: np.ndarray
+    stable: np.ndarray
+
+
+def _nominal_stability(geometry):
+    """Support distance and per-edge thesis angles of the geometry standing on horizontal ground."""
+    cached = _NOMINAL_CACHE.get(geometry)
+    if cached is not None:
+        return cached
+    from .kinematics import WHEEL_NAMES  # noqa: F401  (order documented there)
+    from .mass import rover_center_of_mass
+
+    nom = geometry.nominal
+    w = geometry.track_width_m
+    side = np.array([[nom.rear_axle_m[0], 0.0, 0.0], [0.0, 0.0, 0.0], [nom.front_axle_m[0], 0.0, 0.0]])
+    wheels = np.concatenate([side, side + [0.0, w, 0.0]]) + [0.0, 0.0, geometry.wheel_radius_m]
+    contacts = wheels - [0.0, 0.0, geometry.wheel_radius_m]
+    bp = np.array([nom.bogie_pivot_m[0], 0.0, nom.bogie_pivot_m[1] + geometry.wheel_radius_m])
+    rp = np.array([nom.rocker_pivot_m[0], 0.0, nom.rocker_pivot_m[1] + geometry.wheel_radius_m])
+    pivots = np.stack([rp, bp, rp + [0.0, w, 0.0], bp + [0.0, w, 0.0]])
+    body = (pivots[0] + pivots[2]) / 2.0
+    com = rover_center_of_mass(geometry.mass, body, np.eye(3), wheels, pivots)
+    margin = support_polygon_margin(contacts, com, cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
+    angles = thesis_angle_margin(contacts, com, (0.0, 0.0, -1.0), cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
+    value = (float(margin.margin_m), np.asarray(angles.contact_angles_rad, dtype=float))
+    if not value[0] > 0.0:
+        raise StaticsError(f"geometry {geometry.name!r}: the centre of mass is not inside the support polygon on "
+                           "horizontal ground, so its margins cannot be normalised")
+    _NOMINAL_CACHE[geometry] = value
+    return value
+
+
+_NOMINAL_CACHE: dict = {}
+
+
+def stability_margin(posture, geometry, *, gravity_m_s2: float = EARTH_GRAVITY_M_S2,
+                     external_force_n=None, external_moment_nm=None) -> StabilityMargins:
+    """Stability margins of a rover posture (thesis 3.5.1), from the centre of mass of its whole mass distribution.
+
+    Parameters
+    ----------
+    posture : Posture or PostureBatch
+        From :func:`rover_model.kinematics.solve_posture` or :func:`~rover_model.kinematics.solve_posture_batch`;
+        batch rows that were not solved give NaN margins (their ``status`` says why).
+    geometry : RoverGeometry
+        The geometry the posture was solved with (its mass distribution and manipulator configuration).
+    gravity_m_s2 : float
+        Gravitational acceleration, m/s^2 (Earth by default; ``MARS_GRAVITY_M_S2`` for Mars).
+    external_force_n, external_moment_nm : array_like, shape (..., 3), optional
+        Other forces on the rover (a manipulator pushing on a rock), applied at the centre of mass, map frame.
+
+    Returns
+    -------
+    StabilityMargins
+    """
+    from .mass import rover_center_of_mass
+
+    g = float(gravity_m_s2)
+    if not np.isfinite(g) or g <= 0.0:
+        raise RoverModelError(f"gravity_m_s2 must be a finite acceleration > 0 m/s^2; got {gravity_m_s2!r}")
+    batch = np.ndim(posture.roll_rad) > 0
+    ok = np.asarray(posture.status == 0) if batch else np.array(True)
+    sel = (lambda a: np.asarray(a)[ok]) if batch else (lambda a: np.asarray(a)[None])
+    contacts = sel(posture.contact_points_m)
+    com = rover_center_of_mass(geometry.mass, sel(posture.body_position_m), sel(posture.rotation),
+                               sel(posture.wheel_centers_m), sel(posture.pivot_positions_m))
+    weight = np.array([0.0, 0.0, -geometry.total_mass_kg * g])
+    force = np.broadcast_to(weight, com.shape).copy()
+    moment = None
+    if external_force_n is not None:
+        force = force + sel(np.broadcast_to(np.asarray(external_force_n, float), np.shape(posture.roll_rad) + (3,)))
+    if external_moment_nm is not None:
+        moment = sel(np.broadcast_to(np.asarray(external_moment_nm, float), np.shape(posture.roll_rad) + (3,)))
+    d0, eta_nom = _nominal_stability(geometry)
+    polygon = support_polygon(contacts, cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
+    margin = support_polygon_margin(polygon, com)
+    angles = thesis_angle_margin(polygon, com, force, nominal_angles_rad=np.broadcast_to(eta_nom, contacts.shape[:-1]))
+    fa = force_angle_stability(polygon, com, force, moment_nm=moment)
+    edge_start = np.asarray(angles.edge_index)
+    nxt = np.asarray(polygon.next_vertex)
+    edge_end = np.where(edge_start >= 0, np.take_along_axis(nxt, np.maximum(edge_start, 0)[..., None], -1)[..., 0],
+                        -1)
+    values = {
+        "support_margin": np.asarray(margin.margin_m) / d0,
+        "support_distance_m": np.asarray(margin.margin_m),
+        "signed_support_distance_m": np.asarray(margin.signed_margin_m),
+        "force_angle_margin": np.asarray(angles.margin),
+        "force_angle_rad": np.asarray(fa.min_angle_rad),
+        "force_angle_measure": np.asarray(fa.measure),
+        "tipping_edge": np.stack([edge_start, edge_end], -1),
+        "center_of_mass_m": com,
+        "stable": np.asarray(fa.stable),
+    }
+    out = {}
+    for key, value in values.items():
+        if batch:
+            full_shape = ok.shape + value.shape[1:]
+            if value.dtype == bool:
+                full = np.zeros(full_shape, dtype=bool)
+            elif np.issubdtype(value.dtype, np.integer):
+                full = np.full(full_shape, -1, dtype=value.dtype)
+            else:
+                full = np.full(full_shape, np.nan)
+            full[ok] = value
+            out[key] = full
+        else:
+            out[key] = value[0] if value.ndim > 1 or key in ("tipping_edge", "center_of_mass_m") else value[0][()]
+    return StabilityMargins(**out)

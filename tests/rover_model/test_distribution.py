@@ -349,3 +349,20 @@ def test_power_and_weights_follow_3_38_to_3_41():
         power_w(1.0, 8.0, 501.0, 0.011)
     with pytest.raises(StaticsError):
         motor_power_weights(8.0, 0.0, 0.011)
+
+
+@pytest.mark.bench
+def test_bench_distribution_reports_consistent_figures(repo_root):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bench_distribution", repo_root / "bench" / "bench_distribution.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = bench.run(n_sides=400, seed=2, n_response=300, repeat=1)
+    assert out["sides"] == 400 and out["response_sides"] == 300
+    assert 0.5 < out["feasible_fraction"] < 1.0
+    assert out["thesis_never_better"]
+    # Step 3 of the heuristic always finds a vertex of the polygon when there is one.
+    assert out["thesis_wrongly_infeasible_fraction"] == 0.0
+    assert 0.0 < out["thesis_suboptimal_fraction"] < 1.0
+    assert 0.0 < out["thesis_median_excess"] <= out["thesis_max_excess"]
+    assert out["response_consistent_fraction"] > 0.99

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -12,6 +11,7 @@ from scipy.spatial import ConvexHull, Delaunay, QhullError
 from scipy.spatial.transform import Rotation
 
 from rover_model.errors import RoverModelError, StaticsError
+from rover_model.kinematics import WHEEL_NAMES
 from rover_model.stability import (
     ROCKER_BOGIE_CYCLIC_ORDER,
     force_angle_stability,
@@ -21,7 +21,7 @@ from rover_model.stability import (
     thesis_angle_margin,
 )
 
-RR, MR, FR, FL, ML, RL = range(6)
+RR, MR, FR, RL, ML, FL = range(6)  # the project's wheel order (rover_model.kinematics.WHEEL_NAMES)
 GRAVITY_N = np.array([0.0, 0.0, -9.81 * 7.0])  # a 7 kg rover
 
 
@@ -32,11 +32,11 @@ def rectangle(length_m, width_m, z_m=0.0):
 
 
 def rocker_bogie(length_m=1.0, width_m=0.6, middle_x_m=0.0, middle_half_track_m=None):
-    """Six contacts rear right, middle right, front right, front left, middle left, rear left."""
+    """Six contacts in the project's wheel order: rear, middle, front right, then rear, middle, front left."""
     hl, hw = length_m / 2.0, width_m / 2.0
     mw = hw if middle_half_track_m is None else middle_half_track_m
     return np.array([[-hl, -hw, 0.0], [middle_x_m, -mw, 0.0], [hl, -hw, 0.0],
-                     [hl, hw, 0.0], [middle_x_m, mw, 0.0], [-hl, hw, 0.0]])
+                     [-hl, hw, 0.0], [middle_x_m, mw, 0.0], [hl, hw, 0.0]])
 
 
 def tilt_about_x(angle_rad):
@@ -73,14 +73,18 @@ class TestSupportPolygon:
     def test_middle_wheels_on_the_side_edges_are_not_vertices(self, cyclic_order):
         poly = support_polygon(rocker_bogie(), cyclic_order=cyclic_order)
         assert_array_equal(poly.is_vertex, [True, False, True, True, False, True])
-        assert_array_equal(poly.next_vertex, [FR, -1, FL, RL, -1, RR])
-        assert_array_equal(poly.spanning_vertex, [RR, RR, FR, FL, FL, RL])
+        expected_next = np.full(6, -1)
+        expected_next[[RR, FR, FL, RL]] = [FR, FL, RL, RR]
+        assert_array_equal(poly.next_vertex, expected_next)
+        expected_span = np.empty(6, dtype=int)
+        expected_span[[RR, MR, FR, FL, ML, RL]] = [RR, RR, FR, FL, FL, RL]  # a middle wheel: its edge's start
+        assert_array_equal(poly.spanning_vertex, expected_span)
         assert_array_equal(poly.order, [RR, FR, FL, RL, -1, -1])
         assert_allclose(poly.area_m2, 0.6, atol=1e-12)
 
     @pytest.mark.parametrize("cyclic_order", [None, ROCKER_BOGIE_CYCLIC_ORDER])
-    @pytest.mark.parametrize("half_track_m, middle_is_vertex", [(0.2, False), (0.3 - 1e-10, False), (0.3 + 1e-10, False),
-                                                                (0.3 + 1e-8, True), (0.4, True)])
+    @pytest.mark.parametrize("half_track_m, middle_is_vertex", [
+        (0.2, False), (0.3 - 1e-10, False), (0.3 + 1e-10, False), (0.3 + 1e-8, True), (0.4, True)])
     def test_middle_wheels_inside_or_outside(self, cyclic_order, half_track_m, middle_is_vertex):
         poly = support_polygon(rocker_bogie(middle_half_track_m=half_track_m), cyclic_order=cyclic_order)
         assert_array_equal(poly.is_vertex, [True, middle_is_vertex, True, True, middle_is_vertex, True])
@@ -159,6 +163,14 @@ class TestSupportPolygon:
         assert_allclose(poly.basis @ poly.basis.T, np.eye(3), atol=1e-12)
         assert_allclose(np.linalg.det(poly.basis), 1.0, atol=1e-12)
 
+    def test_rocker_bogie_cyclic_order_follows_the_wheel_names(self):
+        x_of = {"rear": -0.5, "middle": 0.0, "front": 0.5}
+        y_of = {"right": -0.3, "left": 0.3}
+        footprint = np.array([[x_of[name.split("_")[0]], y_of[name.split("_")[1]]] for name in WHEEL_NAMES])
+        ring = footprint[list(ROCKER_BOGIE_CYCLIC_ORDER)]
+        heading = np.unwrap(np.arctan2(ring[:, 1], ring[:, 0]))
+        assert (np.diff(heading) > 0.0).all() and heading[-1] - heading[0] < 2.0 * np.pi
+
     def test_results_are_read_only(self):
         poly = support_polygon(np.stack([rectangle(1.0, 0.6)] * 2))
         with pytest.raises(ValueError):
@@ -183,7 +195,9 @@ class TestSupportMargin:
 
     def test_rocker_bogie_centred_margin_is_half_track(self):
         res = support_polygon_margin(rocker_bogie(), [0.0, 0.0, 0.3])
-        assert_allclose(res.distances_m, [0.3, np.inf, 0.5, 0.3, np.inf, 0.5], atol=1e-12)
+        expected = np.full(6, np.inf)
+        expected[[RR, FR, FL, RL]] = [0.3, 0.5, 0.3, 0.5]  # right, front, left, rear edges
+        assert_allclose(res.distances_m, expected, atol=1e-12)
         assert_allclose(res.margin_m, 0.3, atol=1e-12)
         assert res.edge_index == RR
 
@@ -206,26 +220,32 @@ class TestSupportMargin:
         com = np.array([0.07, -0.04, 0.2])
         rel = pts[:, :2] - com[:2]
         nxt = np.roll(rel, -1, axis=0)
-        d = (rel[:, 0] * (nxt[:, 1] - rel[:, 1]) - rel[:, 1] * (nxt[:, 0] - rel[:, 0])) / np.linalg.norm(nxt - rel, axis=1)
+        edge = nxt - rel
+        d = (rel[:, 0] * edge[:, 1] - rel[:, 1] * edge[:, 0]) / np.linalg.norm(edge, axis=1)
         assert_allclose(support_polygon_margin(pts, com).distances_m, d, atol=1e-12)
 
     def test_lost_front_right_wheel(self):
-        mask = np.array([True, True, False, True, True, True])
+        mask = np.ones(6, dtype=bool)
+        mask[FR] = False
         res = support_polygon_margin(rocker_bogie(), [0.0, 0.0, 0.3], in_contact=mask)
-        assert_array_equal(res.polygon.is_vertex, [True, True, False, True, False, True])
+        assert_array_equal(np.nonzero(res.polygon.is_vertex)[0], sorted([RR, MR, FL, RL]))
         diagonal = 0.5 * 0.3 / np.hypot(0.5, 0.6)  # CoM to the line middle right -> front left
-        assert_allclose(res.distances_m, [0.3, diagonal, np.inf, 0.3, np.inf, 0.5], atol=1e-12)
+        expected = np.full(6, np.inf)
+        expected[[RR, MR, FL, RL]] = [0.3, diagonal, 0.3, 0.5]
+        assert_allclose(res.distances_m, expected, atol=1e-12)
         assert_allclose(res.margin_m, diagonal, atol=1e-12)
         assert res.edge_index == MR
 
-    @pytest.mark.parametrize("mask", [
-        [True, False, False, False, False, True],  # two wheels left
-        [True, True, True, False, False, False],  # three collinear wheels (the right side)
-        [False] * 6,
+    @pytest.mark.parametrize("wheels", [
+        [RR, FL],  # two wheels left
+        [RR, MR, FR],  # three collinear wheels (the right side)
+        [],
     ])
     @pytest.mark.parametrize("cyclic_order", [None, ROCKER_BOGIE_CYCLIC_ORDER])
-    def test_degenerate_polygon_is_flagged_not_nan(self, mask, cyclic_order):
-        res = support_polygon_margin(rocker_bogie(), [0.0, 0.0, 0.3], in_contact=np.array(mask),
+    def test_degenerate_polygon_is_flagged_not_nan(self, wheels, cyclic_order):
+        mask = np.zeros(6, dtype=bool)
+        mask[wheels] = True
+        res = support_polygon_margin(rocker_bogie(), [0.0, 0.0, 0.3], in_contact=mask,
                                      cyclic_order=cyclic_order)
         assert res.degenerate and res.polygon.degenerate and not res.inside
         assert res.margin_m == 0.0 and res.signed_margin_m == 0.0 and res.edge_index == -1
@@ -301,16 +321,34 @@ class TestSupportMargin:
         res = support_polygon_margin(rectangle(1.0, 0.6), [0.0, 0.0, 0.4])
         assert np.ndim(res.margin_m) == 0 and np.ndim(res.edge_index) == 0 and np.ndim(res.inside) == 0
 
-    def test_cyclic_order_fast_path_matches_general_path(self):
+    @pytest.mark.parametrize("footprint, vertices", [
+        # The middle wheel goes in the first pass, then the front right wheel in the second.
+        ([[0.0, 0.0], [1.0, 0.5], [1.5, 0.1], [0.0, 1.0], [1.0, 2.0], [2.0, 0.0]], [RR, FL, ML, RL]),
+        # Two neighbouring wheels go in the same pass.
+        ([[0.0, 0.0], [0.7, 0.2], [1.4, 0.2], [0.0, 1.0], [1.0, 2.0], [2.0, 0.0]], [RR, FL, ML, RL]),
+    ])
+    @pytest.mark.parametrize("cyclic_order", [None, ROCKER_BOGIE_CYCLIC_ORDER])
+    def test_vertices_removed_over_several_passes(self, footprint, vertices, cyclic_order):
+        pts = np.hstack([np.array(footprint) + [0.3, -0.2], np.zeros((6, 1))])
+        poly = support_polygon(pts, cyclic_order=cyclic_order)
+        assert_array_equal(np.nonzero(poly.is_vertex)[0], sorted(vertices))
+        assert_array_equal(poly.next_vertex[vertices], np.roll(vertices, -1))  # vertices listed CCW
+        hull = ConvexHull(pts[:, :2])
+        assert_array_equal(np.sort(hull.vertices), sorted(vertices))
+        assert_allclose(poly.area_m2, hull.volume, atol=1e-12)
+
+    @pytest.mark.parametrize("with_mask", [False, True])
+    def test_cyclic_order_fast_path_matches_general_path(self, with_mask):
         rng = np.random.default_rng(9)
         pts, com = random_rocker_bogie(rng, 3000, noise_m=0.08)
-        mask = rng.random((3000, 6)) > 0.1
+        mask = rng.random((3000, 6)) > 0.1 if with_mask else np.ones((3000, 6), dtype=bool)
         # Some poses out of the declared order, to exercise the fall-back.
-        pts[:40] = pts[:40, ::-1]
+        pts[:40, :, 1] *= -1.0  # mirrored: the declared order runs clockwise
         pts[40:80, [MR, FL]] = pts[40:80, [FL, MR]]
-        # Every step turns left but the ring winds twice round the centre.
+        # Taken in the declared order, every step turns left but the ring winds twice round the centre.
         angles = np.deg2rad([0.0, 110.0, 230.0, 350.0, 100.0, 240.0])
-        pts[80:90] = np.stack([0.4 * np.cos(angles), 0.4 * np.sin(angles), np.zeros(6)], axis=-1)
+        ring = np.stack([0.4 * np.cos(angles), 0.4 * np.sin(angles), np.zeros(6)], axis=-1)
+        pts[80:90][:, list(ROCKER_BOGIE_CYCLIC_ORDER)] = ring
         mask[80:90] = True
         general = support_polygon_margin(pts, com, in_contact=mask)
         fast = support_polygon_margin(pts, com, in_contact=mask, cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
@@ -319,17 +357,19 @@ class TestSupportMargin:
         assert_allclose(fast.distances_m, general.distances_m, atol=1e-12)
         assert_allclose(fast.signed_margin_m, general.signed_margin_m, atol=1e-12)
         assert_allclose(fast.polygon.area_m2, general.polygon.area_m2, atol=1e-12)
-        assert general.degenerate.any() and (general.polygon.n_vertices == 6).any()
+        assert (general.polygon.n_vertices == 6).any() and (general.polygon.n_vertices == 4).any()
+        assert general.degenerate.any() == with_mask
 
-    def test_many_poses_are_vectorised(self):
+    def test_many_poses_match_single_pose_calls(self):
+        # Speed is measured by bench/bench_posture.py; here only that a large batch (several blocks) gives the
+        # same answers as pose-by-pose calls.
         rng = np.random.default_rng(10)
         pts, com = random_rocker_bogie(rng, 30_000)
-        support_polygon_margin(pts[:10], com[:10], cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
-        start = time.perf_counter()
         res = support_polygon_margin(pts, com, cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
-        elapsed = time.perf_counter() - start
         assert res.margin_m.shape == (30_000,)
-        assert elapsed < 1.0, f"30 000 poses took {elapsed:.3f} s; the batch must not be looped over in Python"
+        for i in (0, 9_999, 17_777, 29_999):
+            one = support_polygon_margin(pts[i], com[i])
+            assert_allclose(res.signed_margin_m[i], one.signed_margin_m, atol=1e-12)
 
 
 # --------------------------------------------------------------------------- force angle
@@ -466,8 +506,9 @@ class TestForceAngle:
         assert_allclose(b.measure, 2.0 * a.measure, rtol=1e-12)
 
     def test_lost_wheel_and_degenerate(self):
-        mask = np.array([[True, True, False, True, True, True],
-                         [True, False, False, False, False, True]])
+        mask = np.ones((2, 6), dtype=bool)
+        mask[0, FR] = False
+        mask[1, [MR, FR, RL, ML]] = False
         res = force_angle_stability(rocker_bogie(), [0.0, 0.0, 0.3], GRAVITY_N, in_contact=mask)
         diagonal = 0.5 * 0.3 / np.hypot(0.5, 0.6)
         assert_allclose(res.angles_rad[0, MR], np.arctan(diagonal / 0.3), atol=1e-12)
@@ -524,7 +565,9 @@ class TestThesisAngleMargin:
         nominal = thesis_angle_margin(pts, com, [0.0, 0.0, -9.81])
         side = np.arctan(0.3 / 0.35)
         end = np.arctan(0.5 / 0.35)
-        assert_allclose(nominal.contact_angles_rad, [side, side, end, side, side, end], atol=1e-12)
+        expected = np.empty(6)
+        expected[[RR, MR, FR, FL, ML, RL]] = [side, side, end, side, side, end]
+        assert_allclose(nominal.contact_angles_rad, expected, atol=1e-12)
         flat = thesis_angle_margin(pts, com, [0.0, 0.0, -1.0], nominal_angles_rad=nominal.contact_angles_rad)
         assert_allclose(flat.margin, 1.0, atol=1e-12)
         slope = 0.25
@@ -543,7 +586,8 @@ class TestThesisAngleMargin:
         assert np.isfinite(res.margin)
 
     def test_degenerate_footprint(self):
-        mask = np.array([True, True, True, False, False, False])
+        mask = np.zeros(6, dtype=bool)
+        mask[[RR, MR, FR]] = True
         res = thesis_angle_margin(rocker_bogie(), [0.0, 0.0, 0.3], [0.0, 0.0, -1.0], in_contact=mask,
                                   nominal_angles_rad=np.ones(6))
         assert res.degenerate and res.margin == 0.0 and res.edge_index == -1
@@ -559,7 +603,7 @@ class TestThesisAngleMargin:
         assert_allclose(a.angles_rad, b.angles_rad, atol=1e-12)
 
     def test_missing_nominal_angle_is_rejected(self):
-        nominal = np.array([0.7, np.nan, 0.9, 0.7, np.nan, 0.9])  # nothing for the middle wheels
+        nominal = np.array([0.7, np.nan, 0.9, 0.9, np.nan, 0.7])  # nothing for the middle wheels
         thesis_angle_margin(rocker_bogie(), [0.0, 0.0, 0.3], [0.0, 0.0, -1.0], nominal_angles_rad=nominal)
         with pytest.raises(RoverModelError, match="contact 1"):
             thesis_angle_margin(rocker_bogie(middle_half_track_m=0.4), [0.0, 0.0, 0.3], [0.0, 0.0, -1.0],
@@ -581,6 +625,46 @@ class TestNormalisedMargin:
     def test_rejects_bad_input(self, value, nominal):
         with pytest.raises(RoverModelError):
             normalised_margin(value, nominal)
+
+
+# --------------------------------------------------------------------------- reusing a polygon
+
+
+class TestPolygonReuse:
+    def test_measures_from_a_polygon_equal_measures_from_points(self):
+        rng = np.random.default_rng(15)
+        pts, com = random_rocker_bogie(rng, 200, noise_m=0.06)
+        mask = rng.random((200, 6)) > 0.1
+        up = np.array([0.05, -0.02, 1.0])
+        poly = support_polygon(pts, up=up, in_contact=mask, cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
+        pairs = [
+            (support_polygon_margin(poly, com), support_polygon_margin(pts, com, up=up, in_contact=mask),
+             ("distances_m", "margin_m", "signed_margin_m", "edge_index")),
+            (force_angle_stability(poly, com, GRAVITY_N),
+             force_angle_stability(pts, com, GRAVITY_N, up=up, in_contact=mask),
+             ("angles_rad", "weighted_angles", "measure", "angle_edge_index")),
+            (thesis_angle_margin(poly, com, -up), thesis_angle_margin(pts, com, -up, in_contact=mask),
+             ("angles_rad", "contact_angles_rad", "edge_index")),
+        ]
+        for reused, fresh, fields in pairs:
+            assert_array_equal(reused.polygon.is_vertex, fresh.polygon.is_vertex)
+            for field in fields:
+                assert_allclose(getattr(reused, field), getattr(fresh, field), atol=1e-12, err_msg=field)
+
+    def test_polygon_broadcasts_against_many_centres_of_mass(self):
+        poly = support_polygon(rocker_bogie())
+        heights = np.linspace(0.2, 0.6, 5)
+        com = np.stack([np.zeros(5), np.zeros(5), heights], axis=-1)
+        res = force_angle_stability(poly, com, GRAVITY_N)
+        assert res.angles_rad.shape == (5, 6)
+        assert_allclose(res.angles_rad[:, RR], np.arctan(0.3 / heights), atol=1e-12)
+
+    @pytest.mark.parametrize("kwargs", [{"up": [0.0, 0.0, 1.0]}, {"in_contact": np.ones(6, dtype=bool)},
+                                        {"cyclic_order": ROCKER_BOGIE_CYCLIC_ORDER}])
+    def test_hull_options_with_a_polygon_are_rejected(self, kwargs):
+        poly = support_polygon(rocker_bogie())
+        with pytest.raises(RoverModelError, match="come with the SupportPolygon"):
+            support_polygon_margin(poly, [0.0, 0.0, 0.3], **kwargs)
 
 
 # --------------------------------------------------------------------------- input validation
@@ -625,6 +709,7 @@ def test_bad_keywords_are_rejected(kwargs, match):
     (np.zeros((6, 3)), np.zeros(2)),
     (np.zeros((2, 6, 3)), np.zeros((3, 3))),
     ("not numbers", np.zeros(3)),
+    (np.zeros((6, 3)), None),
 ])
 def test_bad_shapes_are_rejected(points, com):
     with pytest.raises(RoverModelError):
