@@ -12,6 +12,9 @@ Public names outside code can rely on::
 * :func:`~rover_model.kinematics.solve_posture` / :func:`~rover_model.kinematics.solve_posture_batch` - the 3-D
   inverse kinematics of 2.4.5-2.4.6.
 * :func:`~rover_model.stability.stability_margin` - the margins of 3.5.1 from a posture.
+* :func:`~rover_model.statics.solve_statics` - the quasi-static 3-D force analysis and the optimal wheel torque
+  distribution of chapter 3; :func:`~rover_model.statics.planar_response` - the rover's response to given wheel
+  torques (4.2).
 
 Units are SI and frames REP 103 throughout; wheel order is rear right, middle right, front right, rear left,
 middle left, front left.
@@ -24,11 +27,12 @@ from rover_model.kinematics import (WHEEL_NAMES, Posture, PostureBatch, PostureS
                                     solve_posture_batch)
 from rover_model.mass import Manipulator, MassDistribution, PointMass
 from rover_model.stability import StabilityMargins, stability_margin
+from rover_model.statics import RoverResponse, StaticsResult, planar_response, solve_statics
 from rover_model.terrain import Terrain
 
 __all__ = [
     "Terrain", "RoverGeometry", "preset", "solve_posture", "solve_posture_batch", "stability_margin",
-    "StabilityMargins", "Posture", "PostureBatch", "PostureStatus", "WHEEL_NAMES", "MassDistribution",
+    "StabilityMargins", "solve_statics", "StaticsResult", "planar_response", "RoverResponse", "Posture", "PostureBatch", "PostureStatus", "WHEEL_NAMES", "MassDistribution",
     "Manipulator", "PointMass", "RoverModelError", "GeometryError", "TerrainError", "OffMapError", "PostureError",
     "StaticsError",
 ]

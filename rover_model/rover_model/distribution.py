@@ -254,21 +254,32 @@ class _Side:
         f_t[:, 2] = offset[:, 0]
         self.e_t, self.f_t = e_t, f_t
         self.e_n, self.f_n = matrix[:, 1:], offset[:, 1:]
-        a = np.empty((b, _NC, 2))
-        c = np.empty((b, _NC))
-        for i in range(3):
-            a[:, 2 * i] = e_t[:, i]
-            c[:, 2 * i] = tau_lim_n[:, i] - f_t[:, i]
-            a[:, 2 * i + 1] = -e_t[:, i]
-            c[:, 2 * i + 1] = tau_lim_n[:, i] + f_t[:, i]
-            m = mu[:, i, None]
-            a[:, 6 + 2 * i] = e_t[:, i] - m * self.e_n[:, i]
-            c[:, 6 + 2 * i] = mu[:, i] * self.f_n[:, i] - f_t[:, i]
-            a[:, 7 + 2 * i] = -e_t[:, i] - m * self.e_n[:, i]
-            c[:, 7 + 2 * i] = mu[:, i] * self.f_n[:, i] + f_t[:, i]
-            a[:, 12 + i] = -self.e_n[:, i]
-            c[:, 12 + i] = self.f_n[:, i]
-        self.a, self.c, self.line = _normalise(a, c)
+        # Rows in the order of table 3-1, one (b, 15) array per normal component.
+        ax, ay, c = np.empty((b, _NC)), np.empty((b, _NC)), np.empty((b, _NC))
+        for arr, t_part, n_part in ((ax, e_t[..., 0], self.e_n[..., 0]), (ay, e_t[..., 1], self.e_n[..., 1])):
+            mu_n = mu * n_part
+            arr[:, 0:6:2] = t_part
+            arr[:, 1:6:2] = -t_part
+            arr[:, 6:12:2] = t_part - mu_n
+            arr[:, 7:12:2] = -t_part - mu_n
+            arr[:, 12:] = -n_part
+        mu_f = mu * self.f_n
+        c[:, 0:6:2] = tau_lim_n - f_t
+        c[:, 1:6:2] = tau_lim_n + f_t
+        c[:, 6:12:2] = mu_f - f_t
+        c[:, 7:12:2] = mu_f + f_t
+        c[:, 12:] = self.f_n
+        # Unit normals (see _normalise).
+        norm = np.sqrt(ax * ax + ay * ay)
+        line = norm > _NO_LINE
+        norm[~line] = 1.0
+        ax /= norm
+        ay /= norm
+        c /= norm
+        ax[~line] = 0.0
+        ay[~line] = 0.0
+        self.ax, self.ay, self.c, self.line = ax, ay, c, line
+        self.a = np.stack([ax, ay], axis=-1)
 
     def take(self, idx) -> "_Side":
         """The sides ``idx`` of the block."""

@@ -39,7 +39,8 @@ rover is its kinematic scale model) scaled to a 0.77 m wheelbase; wheel width 0.
 0.70 m width); pivot heights 0.30 m and 0.15 m above the axles (rocker pivot 0.40 m above ground, body underside
 near 0.29 m); masses split as body 3.2 kg, wheels 0.35 kg each, rockers 0.25 kg, bogies 0.10 kg, arm 1.0 kg
 (0.35 m + 0.35 m links, stowed folded over the body's front), totalling the published 7 kg; the body's centre of
-mass is placed so that the rover's lies near the middle axles.
+mass is placed so that the rover's lies near the middle axles. The wheel motors' saturation torque is not
+published; 2.0 N m is assumed (about three times what one wheel needs on a 30 degree slope).
 """
 
 from __future__ import annotations
@@ -99,6 +100,9 @@ class RoverGeometry:
     bogie_limit_rad, rocker_limit_rad : float
         Largest rotation of a bogie relative to its rocker, and of a rocker relative to the body, away from the
         flat-ground configuration, rad. A posture beyond them is reported as impossible.
+    max_wheel_torque_nm : float
+        Saturation torque of each wheel motor at the wheel, N m (the thesis's tau_sat; default 100 oz-in, the lab
+        rover's gear-head rating, 5.2.3).
     name : str
         Preset or user name.
     """
@@ -115,12 +119,13 @@ class RoverGeometry:
     mass: MassDistribution
     bogie_limit_rad: float = math.radians(70.0)
     rocker_limit_rad: float = math.radians(50.0)
+    max_wheel_torque_nm: float = 100.0 * 0.0254 * 0.45359237 * 9.80665 / 16.0
     name: str = "custom"
     _nominal: NominalConfiguration = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("l1_m", "l2_m", "l3_m", "l4_m", "track_width_m", "wheel_radius_m", "wheel_width_m",
-                     "bogie_limit_rad", "rocker_limit_rad"):
+                     "bogie_limit_rad", "rocker_limit_rad", "max_wheel_torque_nm"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
         for name in ("alpha_rad", "beta_rad"):
             value = float(getattr(self, name))
@@ -287,7 +292,7 @@ class RoverGeometry:
         p = f"{prefix}." if prefix else ""
         out: dict = {f"{p}name": self.name}
         for key in ("l1_m", "l2_m", "l3_m", "l4_m", "alpha_rad", "beta_rad", "track_width_m", "wheel_radius_m",
-                    "wheel_width_m", "bogie_limit_rad", "rocker_limit_rad"):
+                    "wheel_width_m", "bogie_limit_rad", "rocker_limit_rad", "max_wheel_torque_nm"):
             out[f"{p}{key}"] = float(getattr(self, key))
         m = self.mass
         out[f"{p}mass.body_mass_kg"] = m.body_mass_kg
@@ -333,7 +338,7 @@ class RoverGeometry:
             bogie_mass_kg=get("mass.bogie_mass_kg", 0.0), manipulator=arm, samples=samples)
         kwargs = {key: get(key) for key in ("l1_m", "l2_m", "l3_m", "l4_m", "alpha_rad", "beta_rad",
                                             "track_width_m", "wheel_radius_m", "wheel_width_m")}
-        for key in ("bogie_limit_rad", "rocker_limit_rad"):
+        for key in ("bogie_limit_rad", "rocker_limit_rad", "max_wheel_torque_nm"):
             value = get(key, None)
             if value is not None:
                 kwargs[key] = value
@@ -409,7 +414,8 @@ def _lsr1() -> RoverGeometry:
     s = 0.385
     return RoverGeometry.from_layout(
         rear_spacing_m=s, front_spacing_m=s, bogie_pivot_m=(s / 4.0, 0.15), rocker_pivot_m=(-s / 2.0, 0.30),
-        track_width_m=0.60, wheel_radius_m=0.10, wheel_width_m=0.10, mass=mass, name="lsr1")
+        track_width_m=0.60, wheel_radius_m=0.10, wheel_width_m=0.10, mass=mass, max_wheel_torque_nm=2.0,
+        name="lsr1")
 
 
 PRESETS = {"fsrl": _fsrl, "lsr1": _lsr1}
