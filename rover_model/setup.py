@@ -38,6 +38,7 @@ setup(
     entry_points={
         'console_scripts': [
             'posture_demo = rover_model.demo:main',
+            'statics_figures = rover_model.figures:main',
         ],
     },
 )

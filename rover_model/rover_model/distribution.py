@@ -93,6 +93,7 @@ FEASIBILITY_RTOL = 1e-9
 
 _NC = len(CONSTRAINT_NAMES)
 _CHUNK = 512                     # sides per vectorised block (bounds the memory of the candidate arrays)
+_POWER_CHUNK = 8192              # the same for the power objective alone (its staged search needs little)
 _PARALLEL = 1e-12                # |sin| of the angle between unit normals below which lines are parallel
 _NO_LINE = 1e-12                 # a row whose normal is shorter than this is a constant constraint
 _TRACTION_LINES = np.array([0, 1, 2, 3, 4, 5, 12, 13, 14])   # table 3-1 without the friction rows 7..12
@@ -279,7 +280,13 @@ class _Side:
         ax[~line] = 0.0
         ay[~line] = 0.0
         self.ax, self.ay, self.c, self.line = ax, ay, c, line
-        self.a = np.stack([ax, ay], axis=-1)
+
+    @property
+    def a(self):
+        """Unit normals (b, 15, 2) of the rows (stacked on first use)."""
+        if "_a" not in self.__dict__:
+            self._a = np.stack([self.ax, self.ay], axis=-1)
+        return self._a
 
     def take(self, idx) -> "_Side":
         """The sides ``idx`` of the block."""
@@ -401,6 +408,184 @@ def _power_optimum(side: _Side, a, c, line):
     x, valid = _power_candidates(side, a, c, line)
     feas = _feasible_points(a, c, side.tol, x, valid)
     return _best(x, feas, side.power(x))
+
+
+_KKT_RTOL = 1e-9                 # multipliers of a vertex above -_KKT_RTOL |gradient| count as non-negative
+_PAIR_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _pairs(n_rows: int):
+    """Row pairs ``j < k`` of ``n_rows`` rows in the order of :func:`itertools.combinations`: two (P,) arrays."""
+    if n_rows not in _PAIR_CACHE:
+        pairs = np.array(list(itertools.combinations(range(n_rows), 2)), dtype=np.intp).reshape(-1, 2)
+        _PAIR_CACHE[n_rows] = (pairs[:, 0].copy(), pairs[:, 1].copy())
+    return _PAIR_CACHE[n_rows]
+
+
+def _quadratic_terms(side: _Side):
+    """The entries ``q00, q01, q10, q11, p0, p1`` (b,) of :func:`_quadratic_form`, rounded the same way."""
+    m0, m1 = side.e_t[:, 2, 0], side.e_t[:, 2, 1]
+    w0, w1, w2 = side.w[:, 0], side.w[:, 1], side.w[:, 2]
+    f2 = side.f_t[:, 2]
+    return (w0 + w2 * m0 * m0, w2 * m0 * m1, w2 * m1 * m0, w1 + w2 * m1 * m1, w2 * f2 * m0, w2 * f2 * m1)
+
+
+def _power_at(side: _Side, rows, x0, x1):
+    """``sum_i w_i T_i^2`` of sides ``rows`` at the points ``(x0, x1)`` (all (K,)), as :meth:`_Side.power`."""
+    t3 = x0 * side.e_t[rows, 2, 0] + x1 * side.e_t[rows, 2, 1] + side.f_t[rows, 2]
+    w = side.w[rows]
+    return w[:, 0] * x0 * x0 + w[:, 1] * x1 * x1 + w[:, 2] * t3 * t3
+
+
+def _meets_rows(ax, ay, bound, x0, x1):
+    """Whether the points ``(x0, x1)`` (K,) meet their rows ``ax, ay, bound`` (K, R) (NaN never does)."""
+    ok = np.isfinite(x0) & np.isfinite(x1)
+    with np.errstate(invalid="ignore"):
+        ok &= np.all(x0[:, None] * ax + x1[:, None] * ay <= bound, axis=1)
+    return ok
+
+
+def _first_least(n: int, width: int, row, col, cost):
+    """Per row of an (n, width) table holding ``cost`` at ``(row, col)`` and inf elsewhere: the column of least
+    cost (the first on ties) and whether it is finite."""
+    table = np.full((n, width), np.inf)
+    table[row, col] = cost
+    k = np.argmin(table, axis=1)
+    return k, np.isfinite(table[np.arange(n), k])
+
+
+def _power_optimum_fast(side: _Side, a=None, c=None, line=None, conflicts: bool = False):
+    """The result of :func:`_power_optimum` (the exact power optimum over the rows (a, c)), found in stages.
+
+    1. The unconstrained minimiser, where it meets every row.
+    2. Elsewhere the optimum lies on the boundary. With one active row ``k`` it is the minimiser on line ``k``
+       and KKT gives ``grad f(x*) = -l a_k``, ``l > 0``; convexity of ``f`` along the segment to the
+       unconstrained minimiser ``x_u`` gives ``grad f(x*) . (x_u - x*) < 0``, so ``a_k . x_u > c_k``: row ``k``
+       is violated at ``x_u``. Conversely, a violated row's line minimiser that is feasible is the optimum:
+       the sublevel set ``{f < f(x_k)}`` is an ellipse tangent to line ``k`` at ``x_k`` on the side of ``x_u``,
+       outside the polygon. So only the line minimisers of violated rows are tried; the feasible one of least
+       cost is taken.
+    3. Otherwise the optimum is the vertex of two active rows ``j, k`` with multipliers ``l_j, l_k >= 0`` (not
+       both 0); the same argument gives ``l_j (a_j . x_u - c_j) + l_k (a_k . x_u - c_k) > 0``, so one of the
+       two is violated at ``x_u``. Only such pairs are formed, only those whose multipliers are non-negative
+       (within ``_KKT_RTOL``) are tested for feasibility, and the feasible one of least cost is taken.
+    4. Sides still without a point are infeasible or degenerate. With ``conflicts`` (the 15 rows of table
+       3-1) their Farkas certificates (:func:`_conflicts`) are computed; a certificate below ``-tol`` proves
+       the polygon widened by the tolerance empty, and every other side gets the full enumeration of
+       :func:`_power_optimum`.
+
+    Every candidate is computed with the same floating-point operations as in :func:`_power_optimum`, so the
+    point returned is one of its candidates and meets the same feasibility test; the two differ only where
+    several candidates pass that test within the tolerance.
+
+    Parameters
+    ----------
+    side : _Side
+    a, c, line : ndarray (b, R, 2), (b, R), (b, R), optional
+        The rows; default: the side's own (table 3-1), the only ones ``conflicts`` accepts.
+    conflicts : bool
+
+    Returns
+    -------
+    x : ndarray (b, 2)
+    found : ndarray of bool (b,)
+    conflicting : ndarray of bool (b, 15) or None
+        With ``conflicts``: :func:`_conflicts` of the sides not found (False elsewhere).
+    """
+    own = a is None
+    if own:
+        ax, ay, c, line = side.ax, side.ay, side.c, side.line
+    else:
+        ax, ay = np.ascontiguousarray(a[..., 0]), np.ascontiguousarray(a[..., 1])
+    if conflicts and not own:
+        raise ValueError("conflicts need the rows of table 3-1")
+    b, n_rows = c.shape
+    bound = c + side.tol[:, None]
+    q00, q01, q10, q11, p0, p1 = _quadratic_terms(side)
+    det = q00 * q11 - q01 * q10
+    xu0 = -(q11 * p0 - q01 * p1) / det
+    xu1 = -(q00 * p1 - q10 * p0) / det
+    # 1. Unconstrained minimiser.
+    dot = xu0[:, None] * ax + xu1[:, None] * ay
+    found = np.all(dot <= bound, axis=1) & np.isfinite(xu0) & np.isfinite(xu1)
+    x = np.stack([xu0, xu1], axis=-1)
+    rest = np.flatnonzero(~found)
+    conflicting = np.zeros((b, _NC), dtype=bool) if conflicts else None
+    if rest.size == 0:
+        return x, found, conflicting
+    # 2. Line minimisers of the rows violated at x_u (formulas of _power_candidates).
+    with np.errstate(invalid="ignore"):
+        violated = (dot[rest] > c[rest]) & line[rest]
+    cr, axr, ayr = c[rest], ax[rest], ay[rest]
+    g00, g01, g10, g11 = (v[rest, None] for v in (q00, q01, q10, q11))
+    x00, x01 = cr * axr, cr * ayr
+    d0, d1 = -ayr, axr
+    den = d0 * (g00 * d0 + g01 * d1) + d1 * (g10 * d0 + g11 * d1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = -(d0 * ((g00 * x00 + g01 * x01) + p0[rest, None]) + d1 * ((g10 * x00 + g11 * x01) + p1[rest, None])) \
+            / np.where(line[rest], den, 1.0)
+        i, k = np.nonzero(violated)
+        rows = rest[i]
+        s_ik = s[i, k]
+        px = x00[i, k] + s_ik * d0[i, k]
+        py = x01[i, k] + s_ik * d1[i, k]
+    ok = _meets_rows(ax[rows], ay[rows], bound[rows], px, py)
+    kbest, got = _first_least(rest.size, n_rows, i[ok], k[ok], _power_at(side, rows[ok], px[ok], py[ok]))
+    if got.any():
+        sel = np.flatnonzero(got)
+        pick = np.zeros((rest.size, n_rows), dtype=np.intp)
+        pick[i, k] = np.arange(i.size)
+        m = pick[sel, kbest[sel]]
+        x[rest[sel], 0], x[rest[sel], 1] = px[m], py[m]
+        found[rest[sel]] = True
+    violated, rest = violated[~got], rest[~got]
+    if rest.size == 0:
+        return x, found, conflicting
+    # 3. Vertices of a violated row and any other row with non-negative multipliers (formulas of _vertices).
+    pj, pk = _pairs(n_rows)
+    lines = line[rest]
+    touch = (violated[:, pj] | violated[:, pk]) & lines[:, pj] & lines[:, pk]
+    i, m = np.nonzero(touch)
+    rows, j, k = rest[i], pj[m], pk[m]
+    aj0, aj1, ak0, ak1 = ax[rows, j], ay[rows, j], ax[rows, k], ay[rows, k]
+    cj, ck = c[rows, j], c[rows, k]
+    det = aj0 * ak1 - aj1 * ak0
+    valid = np.abs(det) > _PARALLEL
+    safe = np.where(valid, det, 1.0)
+    v0 = (cj * ak1 - ck * aj1) / safe
+    v1 = (aj0 * ck - ak0 * cj) / safe
+    with np.errstate(invalid="ignore", over="ignore"):
+        gx = q00[rows] * v0 + q01[rows] * v1 + p0[rows]          # half the gradient of f at the vertex
+        gy = q10[rows] * v0 + q11[rows] * v1 + p1[rows]
+        sign = np.sign(det)
+        slack_g = _KKT_RTOL * (np.abs(gx) + np.abs(gy))
+        kkt = valid & ((gy * ak0 - gx * ak1) * sign >= -slack_g) & ((gx * aj1 - gy * aj0) * sign >= -slack_g)
+    i, m, rows, v0, v1 = i[kkt], m[kkt], rows[kkt], v0[kkt], v1[kkt]
+    ok = _meets_rows(ax[rows], ay[rows], bound[rows], v0, v1)
+    mbest, got = _first_least(rest.size, pj.size, i[ok], m[ok], _power_at(side, rows[ok], v0[ok], v1[ok]))
+    if got.any():
+        sel = np.flatnonzero(got)
+        pick = np.zeros((rest.size, pj.size), dtype=np.intp)
+        pick[i, m] = np.arange(i.size)
+        n = pick[sel, mbest[sel]]
+        x[rest[sel], 0], x[rest[sel], 1] = v0[n], v1[n]
+        found[rest[sel]] = True
+    rest = rest[~got]
+    if rest.size == 0:
+        return x, found, conflicting
+    # 4. Infeasible (proved by a certificate) or left to the full enumeration.
+    if conflicts:
+        sets, proved = _conflicts(side.take(rest), with_proof=True)
+        conflicting[rest] = sets
+        rest = rest[~proved]
+    if rest.size:
+        sub = side.take(rest)
+        xf, ff, _ = _power_optimum(sub, sub.a if own else a[rest], c[rest], line[rest])
+        x[rest[ff]] = xf[ff]
+        found[rest] = ff
+        if conflicts:
+            conflicting[rest[ff]] = False
+    return x, found, conflicting
 
 
 def _piece_rows(side: _Side, t):
@@ -551,33 +736,68 @@ def _thesis_heuristic(side: _Side):
     return x, produced
 
 
-def _conflicts(side: _Side):
-    """A minimal infeasible subset (b, 15) of each side's rows (Farkas certificates)."""
-    a, c, line, tol = side.a, side.c, side.line, side.tol
+_EPS = np.finfo(float).eps
+_CONFLICT_CHUNK = 256            # sides per block of the triple search (keeps its (b, 455) arrays in cache)
+# Pair numbers (in _PAIRS) of the cross products a_t1 x a_t2, a_t0 x a_t2 and a_t0 x a_t1 of each triple.
+_PAIR_NUMBER = {tuple(pair): n for n, pair in enumerate(_PAIRS.tolist())}
+_TRIPLE_PAIRS = np.array([[_PAIR_NUMBER[(t1, t2)], _PAIR_NUMBER[(t0, t2)], _PAIR_NUMBER[(t0, t1)]]
+                          for t0, t1, t2 in _TRIPLES.tolist()], dtype=np.intp)
+
+
+def _conflicts(side: _Side, with_proof: bool = False):
+    """A minimal infeasible subset (b, 15) of each side's rows (Farkas certificates).
+
+    Singletons are constant rows ``0 <= c`` with ``c < 0``; pairs are opposite parallel rows, certificate
+    ``(c_j + c_k) / 2``; triples are rows whose normals positively span the plane, with weights proportional
+    to the opposite cross products. The set of the least certificate below ``-tol`` is reported, singletons
+    before pairs before triples; where none is below ``-tol`` (borderline), the least of all.
+
+    With ``with_proof``, also returns (b,) whether the reported certificate proves that no point meets every
+    row within ``tol``: it is below ``-tol`` by more than its rounding error, which includes the residual
+    ``|sum l_k a_k|`` of the weights times a bound of ``|x|`` from the saturation rows 1 to 4.
+    """
     b = side.b
+    ax, ay, c, line, tol = side.ax, side.ay, side.c, side.line, side.tol
     out = np.zeros((b, _NC), dtype=bool)
+    pj, pk = _PAIRS[:, 0], _PAIRS[:, 1]
+    rows = np.arange(b)
     # Singletons: constant rows 0 <= c with c < 0.
     v1 = np.where(line, np.inf, c)
-    # Pairs of opposite parallel rows: certificate (c_j + c_k) / 2.
-    aj, ak = a[:, _PAIRS[:, 0]], a[:, _PAIRS[:, 1]]
-    opposite = (line[:, _PAIRS[:, 0]] & line[:, _PAIRS[:, 1]] & (np.abs(_cross(aj, ak)) <= _PARALLEL)
-                & (np.sum(aj * ak, axis=-1) < 0.0))
-    v2 = np.where(opposite, 0.5 * (c[:, _PAIRS[:, 0]] + c[:, _PAIRS[:, 1]]), np.inf)
-    # Triples whose normals positively span the plane: weights proportional to the opposite cross products.
-    t0, t1, t2 = _TRIPLES.T
-    lam = np.stack([_cross(a[:, t1], a[:, t2]), _cross(a[:, t2], a[:, t0]), _cross(a[:, t0], a[:, t1])], axis=-1)
-    lam = np.where(np.sum(lam, axis=-1, keepdims=True) < 0.0, -lam, lam)
-    total = np.sum(lam, axis=-1)
-    spans = np.all(lam > _PARALLEL, axis=-1) & line[:, t0] & line[:, t1] & line[:, t2]
-    certificate = np.sum(lam * np.stack([c[:, t0], c[:, t1], c[:, t2]], axis=-1), axis=-1) / np.where(spans, total, 1.0)
-    v3 = np.where(spans, certificate, np.inf)
-    best1, best2, best3 = np.argmin(v1, axis=1), np.argmin(v2, axis=1), np.argmin(v3, axis=1)
-    rows = np.arange(b)
-    m1, m2, m3 = v1[rows, best1], v2[rows, best2], v3[rows, best3]
+    best1 = np.argmin(v1, axis=1)
+    m1 = v1[rows, best1]
+    # Pairs of opposite parallel rows (the normals of non-lines are 0: never opposite, never spanning).
+    m2, best2, m3, best3, total3 = (np.empty(b), np.empty(b, dtype=np.intp), np.empty(b),
+                                    np.empty(b, dtype=np.intp), np.empty(b))
+    for start in range(0, b, _CONFLICT_CHUNK):
+        sl = slice(start, min(start + _CONFLICT_CHUNK, b))
+        n = sl.stop - sl.start
+        r = np.arange(n)
+        axj, ayj, axk, ayk = ax[sl, pj], ay[sl, pj], ax[sl, pk], ay[sl, pk]
+        cross = axj * ayk - ayj * axk                                   # (n, 105) a_j x a_k
+        opposite = (np.abs(cross) <= _PARALLEL) & (axj * axk + ayj * ayk < 0.0)
+        v2 = np.where(opposite, 0.5 * (c[sl, pj] + c[sl, pk]), np.inf)
+        best2[sl] = np.argmin(v2, axis=1)
+        m2[sl] = v2[r, best2[sl]]
+        # Triples: weights (a_t1 x a_t2, a_t2 x a_t0, a_t0 x a_t1), negated if their sum is negative; they
+        # positively span when all (negated) weights exceed _PARALLEL. Certificate sum l c / sum l.
+        l0 = cross[:, _TRIPLE_PAIRS[:, 0]]
+        l1 = -cross[:, _TRIPLE_PAIRS[:, 1]]
+        l2 = cross[:, _TRIPLE_PAIRS[:, 2]]
+        total = l0 + l1 + l2
+        low = np.minimum(np.minimum(l0, l1), l2)
+        high = np.maximum(np.maximum(l0, l1), l2)
+        spans = (low > _PARALLEL) | (high < -_PARALLEL)
+        ct = c[sl]
+        num = l0 * ct[:, _TRIPLES[:, 0]] + l1 * ct[:, _TRIPLES[:, 1]] + l2 * ct[:, _TRIPLES[:, 2]]
+        v3 = np.divide(num, total, out=np.full(num.shape, np.inf), where=spans)
+        best3[sl] = np.argmin(v3, axis=1)
+        m3[sl] = v3[r, best3[sl]]
+        total3[sl] = np.abs(total[r, best3[sl]])
     use1 = m1 < -tol
     use2 = ~use1 & (m2 < -tol)
     use3 = ~use1 & ~use2 & (m3 < -tol)
-    rest = ~(use1 | use2 | use3)                 # borderline: the most negative certificate of any size
+    certain = use1 | use2 | use3
+    rest = ~certain                              # borderline: the most negative certificate of any size
     pick = np.argmin(np.stack([m1, m2, m3], axis=1), axis=1)
     use1 |= rest & (pick == 0)
     use2 |= rest & (pick == 1)
@@ -587,7 +807,18 @@ def _conflicts(side: _Side):
         out[rows[use2], _PAIRS[best2[use2], col]] = True
     for col in range(3):
         out[rows[use3], _TRIPLES[best3[use3], col]] = True
-    return out
+    if not with_proof:
+        return out
+    # Rounding bounds. |x| <= reach on the rows 1 to 4 (unit normals +-e1, +-e2) widened by tol.
+    reach = np.hypot(np.maximum(c[:, 0], c[:, 1]), np.maximum(c[:, 2], c[:, 3])) + 2.0 * tol
+    size = np.max(np.abs(c), axis=1) + reach
+    j2, k2 = _PAIRS[best2, 0], _PAIRS[best2, 1]
+    gap2 = np.hypot(ax[rows, j2] + ax[rows, k2], ay[rows, j2] + ay[rows, k2])       # |a_j + a_k|
+    with np.errstate(invalid="ignore"):
+        proof2 = m2 + tol + 0.5 * gap2 * reach + 16.0 * _EPS * size < 0.0
+        proof3 = m3 + tol + 16.0 * _EPS * (size + reach / np.where(total3 > 0.0, total3, np.inf)) < 0.0
+    proved = (use1 & (m1 < -tol)) | (use2 & proof2) | (use3 & proof3)
+    return out, proved
 
 
 # ---------------------------------------------------------------------------------------------------- public
@@ -670,10 +901,11 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
     produced = np.zeros(bsize, dtype=bool)
     active = np.zeros((bsize, _NC), dtype=bool)
     conflicting = np.zeros((bsize, _NC), dtype=bool)
-    for start in range(0, bsize, _CHUNK):
-        sl = slice(start, min(start + _CHUNK, bsize))
+    chunk = _POWER_CHUNK if objective == "power" else _CHUNK
+    for start in range(0, bsize, chunk):
+        sl = slice(start, min(start + chunk, bsize))
         blk = _Side(matrix[sl], offset[sl], mu_f[sl], tau_lim[sl], w_t[sl], tol[sl])
-        xp, found, _ = _power_optimum(blk, blk.a, blk.c, blk.line)
+        xp, found, conf = _power_optimum_fast(blk, conflicts=True)
         found &= ~singular[sl]
         if objective == "power":
             x, made = xp, found
@@ -685,13 +917,9 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
             made &= ~singular[sl]
         x_out[sl] = np.where(made[:, None], x, np.nan)
         produced[sl] = made
-        infeasible = ~found & ~singular[sl]
-        if np.any(infeasible):
-            idx = np.flatnonzero(infeasible)
-            sub = _Side(matrix[sl][idx], offset[sl][idx], mu_f[sl][idx], tau_lim[sl][idx], w_t[sl][idx],
-                        tol[sl][idx])
-            conflicting[start + idx] = _conflicts(sub)
-        slack = _slack(blk.a, blk.c, np.where(made[:, None], x, 0.0)[:, None, :])[:, 0]
+        conflicting[sl] = conf & ~found[:, None] & ~singular[sl, None]
+        xs = np.where(made[:, None], x, 0.0)
+        slack = xs[:, 0, None] * blk.ax + xs[:, 1, None] * blk.ay - blk.c
         feasible[sl] = made & np.all(slack <= blk.tol[:, None], axis=1)
         active[sl] = made[:, None] & (np.abs(slack) <= blk.tol[:, None])
 

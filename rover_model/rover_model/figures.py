@@ -58,7 +58,7 @@ from rover_model.errors import GeometryError, RoverModelError, StaticsError
 from rover_model.geometry import PRESETS, RoverGeometry, preset
 from rover_model.mass import rover_center_of_mass
 from rover_model.planar import PlanarSide, WheelState, planar_response
-from rover_model.units import STANDARD_GRAVITY_M_S2, inch_to_m, nm_to_oz_in, oz_in_to_nm
+from rover_model.units import STANDARD_GRAVITY_M_S2, inch_to_m, m_to_inch, nm_to_oz_in, oz_in_to_nm
 
 __all__ = [
     "MOTOR_TORQUE_LIMIT_NM",
@@ -389,6 +389,8 @@ class StaticsCase:
     base_torques_nm : ndarray (3,)
         Torques of the wheels not swept, N m.
     geometry_name : str
+    file_tag : str
+        Suffix of the figure's file name (``flat``, ``middle_step``, ``front_70deg``).
     """
 
     name: str
@@ -399,19 +401,21 @@ class StaticsCase:
     load: SideLoad
     base_torques_nm: np.ndarray
     geometry_name: str
+    file_tag: str
 
 
-def _case(name, figure, description, geometry, posture, com, gravity_m_s2, base) -> StaticsCase:
+def _case(name, figure, description, geometry, posture, com, gravity_m_s2, base, tag) -> StaticsCase:
     return StaticsCase(name=name, figure=figure, description=description, side=_side(geometry, posture),
                        wheel_centers_m=posture.wheel_centers_m, load=_side_load(geometry, posture, com, gravity_m_s2),
-                       base_torques_nm=np.asarray(base, float), geometry_name=geometry.name)
+                       base_torques_nm=np.asarray(base, float), geometry_name=geometry.name, file_tag=tag)
 
 
 def flat_ground_case(geometry: RoverGeometry | None = None, *, com: str = "rocker_pivot",
                      gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> StaticsCase:
     """Figure 4-2: flat ground, no base torque (``geometry`` defaults to the ``fsrl`` preset)."""
     geometry = preset("fsrl") if geometry is None else geometry
-    return _case("flat", "4-2", "flat ground", geometry, _flat_posture(geometry), com, gravity_m_s2, np.zeros(3))
+    return _case("flat", "4-2", "flat ground", geometry, _flat_posture(geometry), com, gravity_m_s2, np.zeros(3),
+                 "flat")
 
 
 def middle_step_case(geometry: RoverGeometry | None = None, *, step_height_m: float = STEP_HEIGHT_M,
@@ -419,8 +423,8 @@ def middle_step_case(geometry: RoverGeometry | None = None, *, step_height_m: fl
     """Figure 4-4: middle wheel on a step of ``step_height_m`` (m), front wheel down, no base torque."""
     geometry = preset("fsrl") if geometry is None else geometry
     posture = _step_posture(geometry, step_height_m)
-    desc = f"middle wheel on a {step_height_m * 100:.2f} cm ({step_height_m / 0.0254:.2f} in) step"
-    return _case("middle_step", "4-4", desc, geometry, posture, com, gravity_m_s2, np.zeros(3))
+    desc = f"middle wheel on a {step_height_m * 100:.2f} cm ({m_to_inch(step_height_m):.2f} in) step"
+    return _case("middle_step", "4-4", desc, geometry, posture, com, gravity_m_s2, np.zeros(3), "middle_step")
 
 
 def front_slope_case(geometry: RoverGeometry | None = None, *, slope_rad: float = FRONT_SLOPE_ANGLE_RAD,
@@ -430,9 +434,10 @@ def front_slope_case(geometry: RoverGeometry | None = None, *, slope_rad: float 
     geometry = preset("fsrl") if geometry is None else geometry
     posture = _posture(geometry, "front_slope", STEP_HEIGHT_M, slope_rad)
     tau2 = _finite("middle_torque_nm", middle_torque_nm)
-    desc = (f"front wheel on a {math.degrees(slope_rad):.0f} deg slope, "
-            f"middle torque {nm_to_oz_in(tau2):.0f} oz-in added")
-    return _case("front_slope", "4-6", desc, geometry, posture, com, gravity_m_s2, [0.0, tau2, 0.0])
+    deg = math.degrees(slope_rad)
+    desc = f"front wheel on a {deg:.0f} deg slope, middle torque {nm_to_oz_in(tau2):.0f} oz-in added"
+    return _case("front_slope", "4-6", desc, geometry, posture, com, gravity_m_s2, [0.0, tau2, 0.0],
+                 f"front_{deg:.0f}deg")
 
 
 # ---------------------------------------------------------------------------------------------------- sweeps
@@ -457,6 +462,8 @@ class TorqueSweep:
     consistent : ndarray of bool (P,)
         The states satisfy every condition of the model; False where the side has no quasi-static equilibrium
         (the least-violating combination is reported there).
+
+    The arrays are read-only.
     """
 
     swept_wheel: int
@@ -546,10 +553,12 @@ def torque_sweep(case: StaticsCase, wheel: int, *, torque_limit_nm: float = MOTO
     torques[:, int(wheel)] = swept
     res = planar_response(case.side, torques, case.load.force_z_n, case.load.moment_y_nm,
                           mu_static=mu_s, mu_dynamic=mu_d)
-    return TorqueSweep(swept_wheel=int(wheel), swept_torque_nm=swept, torques_nm=torques,
-                       normal_forces_n=res.normal_forces_n, traction_forces_n=res.traction_forces_n,
-                       body_force_x_n=res.body_force_x_n, wheel_states=res.wheel_states,
-                       consistent=res.consistent)
+    arrays = dict(swept_torque_nm=swept, torques_nm=torques, normal_forces_n=res.normal_forces_n,
+                  traction_forces_n=res.traction_forces_n, body_force_x_n=res.body_force_x_n,
+                  wheel_states=res.wheel_states, consistent=res.consistent)
+    for arr in arrays.values():
+        arr.setflags(write=False)
+    return TorqueSweep(swept_wheel=int(wheel), **arrays)
 
 
 def figure_curves(case: StaticsCase, *, torque_limit_nm: float = MOTOR_TORQUE_LIMIT_NM, points: int = 401,
@@ -557,12 +566,9 @@ def figure_curves(case: StaticsCase, *, torque_limit_nm: float = MOTOR_TORQUE_LI
     """The three sweeps of one figure (rear, middle, front wheel swept); arguments as :func:`torque_sweep`."""
     sweeps = tuple(torque_sweep(case, k, torque_limit_nm=torque_limit_nm, points=points, mu_static=mu_static,
                                 mu_dynamic=mu_dynamic) for k in range(3))
-    file_name = f"fig_{case.figure.replace('-', '_')}_{_FILE_TAG[case.name]}.png"
+    file_name = f"fig_{case.figure.replace('-', '_')}_{case.file_tag}.png"
     return FigureCurves(case=case, sweeps=sweeps, mu_static=float(mu_static), mu_dynamic=float(mu_dynamic),
                         torque_limit_nm=float(torque_limit_nm), file_name=file_name)
-
-
-_FILE_TAG = {"flat": "flat", "middle_step": "middle_step", "front_slope": "front_70deg"}
 
 
 def thesis_figures(geometry: RoverGeometry | None = None, *, com: str = "rocker_pivot",
@@ -586,8 +592,8 @@ def thesis_figures(geometry: RoverGeometry | None = None, *, com: str = "rocker_
     Returns
     -------
     tuple of 3 FigureCurves
-        Flat ground, middle wheel on a step, front wheel on a 70 degree slope (the file name of the latter says
-        70deg whatever ``slope_rad``; this function always uses 70 degrees).
+        Flat ground (4-2), middle wheel on a step (4-4), front wheel on a 70 degree slope with 30 oz-in on the
+        middle wheel (4-6).
     """
     geometry = preset("fsrl") if geometry is None else geometry
     cases = (flat_ground_case(geometry, com=com, gravity_m_s2=gravity_m_s2),
@@ -620,8 +626,8 @@ def write_figure(curves: FigureCurves, path) -> Path:
 
     Each panel shows ``N_1..N_3`` (N) against the swept wheel's torque (oz-in below, N m above). A curve's line
     style gives the state of its own wheel (solid sticking, dashed slipping forward, dash-dot slipping backward,
-    dotted lifted); grey bands mark torques with no consistent quasi-static state (no curve is drawn there); a thin vertical line marks the
-    base torque.
+    dotted lifted); grey bands mark torques with no consistent quasi-static state (no curve is drawn there); a
+    thin vertical line marks the base torque.
 
     Parameters
     ----------
@@ -707,8 +713,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--geometry", choices=sorted(PRESETS), default="fsrl", help="geometry preset")
     p.add_argument("--com", choices=[c.replace("_", "-") for c in COM_PLACEMENTS], default="rocker-pivot",
                    help="centre of mass: on the rocker pivot (the thesis's figure 4-2) or the preset's own")
-    p.add_argument("--step-height-m", type=float, default=STEP_HEIGHT_M,
-                   help="height of the step under the middle wheel (figure 4-4), m")
+    p.add_argument("--step-height-m", type=float, default=float(f"{STEP_HEIGHT_M:.6g}"),
+                   help="height of the step under the middle wheel (figure 4-4), m (0.0762 m = 3 in)")
     p.add_argument("--torque-limit-oz-in", type=float, default=100.0,
                    help="each sweep covers +- this wheel torque, oz-in")
     return p

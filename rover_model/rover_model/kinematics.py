@@ -809,7 +809,7 @@ def _ground_guess_b(terrain: Terrain, fr: _Frames, a, d_side):
 
 def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw_rad, *, contact: str = "exact",
                         tolerance_m: float | None = None, max_iterations: int = 40,
-                        chunk_size: int = 4096) -> PostureBatch:
+                        chunk_size: int | None = None) -> PostureBatch:
     """Solve the posture of many poses at once (vectorised).
 
     Parameters
@@ -824,8 +824,9 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
         Closure tolerance, m; by default 1e-9 m with ``contact="exact"`` and 1e-7 m with ``contact="plane"``.
     max_iterations : int
         Largest number of closure iterations.
-    chunk_size : int
-        Poses solved together (bounds the memory: about 150 kB per pose in exact mode).
+    chunk_size : int, optional
+        Poses solved together (bounds the memory: about 150 kB per pose in exact mode, 10 kB in plane mode);
+        by default 2048 (exact) or 8192 (plane).
 
     Returns
     -------
@@ -836,6 +837,11 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
         raise PostureError(f"contact must be 'exact' or 'plane'; got {contact!r}")
     if tolerance_m is None:
         tolerance_m = DEFAULT_TOLERANCE_M[contact]
+    if chunk_size is None:
+        chunk_size = 8192 if contact == "plane" else 2048
+    if int(chunk_size) < 1:
+        raise PostureError(f"chunk_size must be a whole number >= 1; got {chunk_size!r}")
+    chunk_size = int(chunk_size)
     if not (math.isfinite(tolerance_m) and tolerance_m > 0):
         raise PostureError(f"tolerance_m must be a finite length > 0 m; got {tolerance_m!r}")
     x, y, yaw = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x_m, y_m, yaw_rad)))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 
+import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
@@ -714,3 +715,79 @@ def test_bad_keywords_are_rejected(kwargs, match):
 def test_bad_shapes_are_rejected(points, com):
     with pytest.raises(RoverModelError):
         support_polygon_margin(points, com)
+
+
+# --------------------------------------------------------------------------- rover postures (stability_margin)
+
+
+class TestRoverStabilityMargin:
+    """stability_margin on solved postures: nominal on flat ground, tip-over on a side slope."""
+
+    @staticmethod
+    def _setup(name="fsrl"):
+        from rover_model.geometry import preset
+
+        return preset(name)
+
+    @pytest.mark.parametrize("name", ["fsrl", "lsr1"])
+    def test_flat_ground_gives_the_nominal_margins(self, name):
+        from rover_model import terrain as terrain_mod
+        from rover_model.kinematics import solve_posture
+        from rover_model.stability import stability_margin
+
+        g = self._setup(name)
+        size = 8 * g.wheelbase_m
+        t = terrain_mod.flat(size, size, spacing_m=g.wheel_radius_m / 2)
+        for yaw in (0.0, 1.1, -2.5):
+            m = stability_margin(solve_posture(t, g, size / 2, size / 2, yaw), g)
+            assert_allclose(m.support_margin, 1.0, atol=1e-9)
+            assert_allclose(m.force_angle_margin, 1.0, atol=1e-9)
+            assert m.stable
+
+    def test_side_slope_tips_at_the_rigid_rover_angle(self):
+        """On a plane the linkage keeps its flat-ground shape, so the rover is a rigid body there: the force-angle
+        margin reaches zero at atan(d / h), d the centre of mass's distance to the downhill edge and h its height,
+        both measured on flat ground in the rover's frame."""
+        from scipy.optimize import brentq
+
+        from rover_model import terrain as terrain_mod
+        from rover_model.kinematics import solve_posture
+        from rover_model.stability import stability_margin
+
+        g = self._setup("fsrl")
+        flat = terrain_mod.flat(2.0, 2.0)
+        p0 = solve_posture(flat, g, 1.0, 0.7, 0.0)
+        m0 = stability_margin(p0, g)
+        com = m0.center_of_mass_m
+        right_edge_y = p0.contact_points_m[[0, 2], 1].mean()
+        expected = math.atan((com[1] - right_edge_y) / com[2])
+
+        def margin(angle):
+            # The slope rises to the left (+y): the rover tips about its right edge.
+            t = terrain_mod.slope(angle, azimuth_rad=math.pi / 2, length_m=2.0, width_m=2.0)
+            return float(stability_margin(solve_posture(t, g, 1.0, 0.7, 0.0), g).force_angle_margin)
+
+        assert margin(expected - 0.05) > 0 > margin(expected + 0.05)
+        tip = brentq(margin, expected - 0.05, expected + 0.05, xtol=1e-12)
+        assert_allclose(tip, expected, atol=1e-9)
+
+    def test_batch_with_unsolved_rows_and_arm_configuration(self):
+        from dataclasses import replace
+
+        from rover_model import terrain as terrain_mod
+        from rover_model.kinematics import solve_posture_batch
+        from rover_model.stability import stability_margin
+
+        g = self._setup("lsr1")
+        t = terrain_mod.flat(4.0, 4.0, spacing_m=0.05)
+        batch = solve_posture_batch(t, g, [2.0, 3.99], [1.7, 1.7], [0.0, 0.0])
+        m = stability_margin(batch, g)
+        assert np.isfinite(m.support_margin[0]) and np.isnan(m.support_margin[1])
+        # Reaching far out to the right with the arm moves the centre of mass and lowers the margins there.
+        arm = g.mass.manipulator.with_joint_angles((-math.pi / 2, 0.0, 0.0))
+        reach = g.with_mass(replace(g.mass, manipulator=arm))
+        m2 = stability_margin(solve_posture_batch(t, reach, [2.0], [1.7], [0.0]), reach)
+        assert m2.center_of_mass_m[0, 1] < m.center_of_mass_m[0, 1]
+        assert m2.force_angle_margin[0] < m.force_angle_margin[0]
+        with pytest.raises(RoverModelError, match="gravity"):
+            stability_margin(batch, g, gravity_m_s2=-1.0)
