@@ -2,11 +2,14 @@
 
 Prints the time to distribute the torques of 30,000 random sides with the exact ``power`` and ``traction``
 objectives and with the thesis's heuristic, how often and by how much the heuristic misses the power optimum
-on the feasible ones, and the time of :func:`rover_model.planar.planar_response` on 10,000 sides.
+on the feasible ones, the time of :func:`rover_model.planar.planar_response` on 10,000 sides, and the time of
+the ``power`` objective on 60,000 sides (30,000 rover poses, two sides each) against its budget of 0.4 s on
+one core.
 
-Run from the repository root::
+Run from the repository root, on one core::
 
-    PYTHONPATH=rover_model python3 bench/bench_distribution.py [--sides 30000] [--seed 1]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PYTHONPATH=rover_model python3 bench/bench_distribution.py \
+        [--sides 30000] [--seed 1] [--target-sides 60000]
 
 The random sides are rough-terrain configurations of a rover of about 0.7 m wheelbase: contact points
 scattered by 5 cm along and 8 cm across the ground, ground angles within +-0.5 rad, pivots scattered around
@@ -52,8 +55,20 @@ def _timed(function, *args, repeat: int = 2, **kwargs):
     return best, out
 
 
-def run(n_sides: int = 30000, seed: int = 1, n_response: int = 10000, repeat: int = 2) -> dict:
-    """Run the benchmark; returns the figures printed by :func:`main` (times in s, fractions in [0, 1])."""
+#: Time budget of the ``power`` objective on :data:`TARGET_SIDES` sides, s (one core).
+TARGET_TIME_S = 0.4
+#: Sides of the budgeted run: 30,000 rover poses, two sides each.
+TARGET_SIDES = 60000
+
+
+def run(n_sides: int = 30000, seed: int = 1, n_response: int = 10000, repeat: int = 2,
+        target_sides: int = TARGET_SIDES) -> dict:
+    """Run the benchmark; returns the figures printed by :func:`main` (times in s, fractions in [0, 1]).
+
+    ``target_sides`` random sides (other draws of the same seed) are distributed with the ``power``
+    objective for the budgeted time ``time_power_target_s``; ``power_target_ratio`` is that time over
+    :data:`TARGET_TIME_S` scaled to :data:`TARGET_SIDES` sides (at most 1 meets the budget).
+    """
     rng = np.random.default_rng(seed)
     side, fx, fz, my, mu, tau = random_problems(rng, n_sides)
     out = {"sides": n_sides}
@@ -87,6 +102,13 @@ def run(n_sides: int = 30000, seed: int = 1, n_response: int = 10000, repeat: in
                                               mu_dynamic=0.5, repeat=repeat)
     out["response_consistent_fraction"] = float(response.consistent.mean())
     out["response_all_stick_fraction"] = float(np.all(response.wheel_states == 0, axis=-1).mean())
+    # The budgeted run: power objective on target_sides sides.
+    side, fx, fz, my, mu, tau = random_problems(rng, target_sides)
+    out["target_sides"] = target_sides
+    out["time_power_target_s"], target = _timed(torque_distribution, side, fx, fz, my, mu=mu, tau_sat_nm=tau,
+                                                objective="power", repeat=max(repeat, 3))
+    out["power_target_ratio"] = out["time_power_target_s"] * (TARGET_SIDES / target_sides) / TARGET_TIME_S
+    out["target_feasible_fraction"] = float(target.feasible.mean())
     return out
 
 
@@ -94,8 +116,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sides", type=int, default=30000, help="number of random sides (default 30000)")
     parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    parser.add_argument("--target-sides", type=int, default=TARGET_SIDES,
+                        help=f"sides of the budgeted power run (default {TARGET_SIDES})")
     args = parser.parse_args(argv)
-    r = run(args.sides, args.seed)
+    r = run(args.sides, args.seed, target_sides=args.target_sides)
     n = r["sides"]
     print(f"torque distribution, {n} random sides ({100 * r['feasible_fraction']:.1f} % feasible, "
           f"{r['singular']} singular):")
@@ -112,6 +136,10 @@ def main(argv=None) -> int:
     print(f"planar response (4.2), {k} sides: {r['time_response_s']:.3f} s "
           f"({1e6 * r['time_response_s'] / k:.1f} us per side; {100 * r['response_consistent_fraction']:.2f} % "
           f"consistent, {100 * r['response_all_stick_fraction']:.1f} % all wheels sticking)")
+    m, t = r["target_sides"], r["time_power_target_s"]
+    print(f"power objective, {m} sides ({m // 2} poses x 2 sides, {100 * r['target_feasible_fraction']:.1f} % "
+          f"feasible): {t:.3f} s ({1e6 * t / m:.1f} us per side), {r['power_target_ratio']:.2f} x the "
+          f"{TARGET_TIME_S} s budget for {TARGET_SIDES} sides")
     return 0
 
 

@@ -36,6 +36,8 @@ setup(
     description='Traction controllers for rocker-bogie rovers (ROS-free).',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'rover-eval = rover_traction.evaluation:main',
+        ],
     },
 )

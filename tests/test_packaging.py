@@ -34,6 +34,7 @@ EXEC_DEPENDS = {
 # Executables that `ros2 run <package> <name>` must find (console_scripts).
 EXECUTABLES = {
     'rover_model': ['posture_demo', 'statics_figures'],
+    'rover_traction': ['rover-eval'],
 }
 
 EMAIL = re.compile(r'^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$')

@@ -25,7 +25,13 @@ objectives, every one vectorised over leading batch dimensions:
     there: none (the unconstrained minimiser), one (the minimiser on that constraint's line) or two (their
     intersection). The minimiser is therefore one of the ``1 + 15 + 105`` candidates "unconstrained minimiser,
     minimiser on each line, each pairwise vertex", and any feasible candidate costs at least as much; the
-    feasible candidate of least cost is the exact optimum.
+    feasible candidate of least cost is the exact optimum. They are searched in stages, each on the sides
+    the previous ones left: the unconstrained minimiser ``x_u``; the line minimisers of the constraints
+    ``x_u`` violates (a single active constraint at the optimum is one of them, and a feasible one is the
+    optimum, since the ellipse of lower cost touches its line on the side of ``x_u``); sides with provably
+    no solution (below); the vertices of a violated constraint and another with non-negative KKT
+    multipliers. Candidates that coincide at a degenerate optimum are compared as in the enumeration, and a
+    side left over gets the full enumeration, so the result is that of the enumeration.
 ``traction``
     Minimise the largest slip ratio ``max_i |T_i| / (mu_i N_i)`` (Iagnemma and Dubowsky's rough-terrain
     criterion). Each ratio is linear-fractional, so the objective is quasi-convex: the optimal set ``X*`` at the
@@ -48,7 +54,10 @@ objectives, every one vectorised over leading batch dimensions:
 Infeasibility.  By Helly's theorem in the plane, an empty intersection of half-planes contains an empty
 intersection of at most three of them. The result reports a minimal one (every proper subset is feasible),
 found through Farkas certificates: non-negative weights ``l`` with ``sum l_k a_k = 0`` and ``sum l_k c_k < 0``
-for the rows ``a_k . x <= c_k``.
+for the rows ``a_k . x <= c_k``. The least certificate of three rows (weights summing to 1) is the value of a
+linear program whose dual is ``max_y min_k (c_k - a_k . y)``; it is solved by the simplex method, and the
+triples near its optimum are checked against a rounding bound, so that the set reported is the one an
+enumeration of all triples gives (which is run where the bound is not met).
 
 Tolerances.  Rows are scaled to unit normals, so a row's slack is a distance in newtons in the ``(T1, T2)``
 plane; a constraint is met when its slack is at most ``rtol`` times the side's force scale (the largest of the
@@ -93,7 +102,7 @@ FEASIBILITY_RTOL = 1e-9
 
 _NC = len(CONSTRAINT_NAMES)
 _CHUNK = 512                     # sides per vectorised block (bounds the memory of the candidate arrays)
-_POWER_CHUNK = 8192              # the same for the power objective alone (its staged search needs little)
+_POWER_CHUNK = 8192              # the same for the power and thesis objectives (their searches need little)
 _PARALLEL = 1e-12                # |sin| of the angle between unit normals below which lines are parallel
 _NO_LINE = 1e-12                 # a row whose normal is shorter than this is a constant constraint
 _TRACTION_LINES = np.array([0, 1, 2, 3, 4, 5, 12, 13, 14])   # table 3-1 without the friction rows 7..12
@@ -410,184 +419,6 @@ def _power_optimum(side: _Side, a, c, line):
     return _best(x, feas, side.power(x))
 
 
-_KKT_RTOL = 1e-9                 # multipliers of a vertex above -_KKT_RTOL |gradient| count as non-negative
-_PAIR_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _pairs(n_rows: int):
-    """Row pairs ``j < k`` of ``n_rows`` rows in the order of :func:`itertools.combinations`: two (P,) arrays."""
-    if n_rows not in _PAIR_CACHE:
-        pairs = np.array(list(itertools.combinations(range(n_rows), 2)), dtype=np.intp).reshape(-1, 2)
-        _PAIR_CACHE[n_rows] = (pairs[:, 0].copy(), pairs[:, 1].copy())
-    return _PAIR_CACHE[n_rows]
-
-
-def _quadratic_terms(side: _Side):
-    """The entries ``q00, q01, q10, q11, p0, p1`` (b,) of :func:`_quadratic_form`, rounded the same way."""
-    m0, m1 = side.e_t[:, 2, 0], side.e_t[:, 2, 1]
-    w0, w1, w2 = side.w[:, 0], side.w[:, 1], side.w[:, 2]
-    f2 = side.f_t[:, 2]
-    return (w0 + w2 * m0 * m0, w2 * m0 * m1, w2 * m1 * m0, w1 + w2 * m1 * m1, w2 * f2 * m0, w2 * f2 * m1)
-
-
-def _power_at(side: _Side, rows, x0, x1):
-    """``sum_i w_i T_i^2`` of sides ``rows`` at the points ``(x0, x1)`` (all (K,)), as :meth:`_Side.power`."""
-    t3 = x0 * side.e_t[rows, 2, 0] + x1 * side.e_t[rows, 2, 1] + side.f_t[rows, 2]
-    w = side.w[rows]
-    return w[:, 0] * x0 * x0 + w[:, 1] * x1 * x1 + w[:, 2] * t3 * t3
-
-
-def _meets_rows(ax, ay, bound, x0, x1):
-    """Whether the points ``(x0, x1)`` (K,) meet their rows ``ax, ay, bound`` (K, R) (NaN never does)."""
-    ok = np.isfinite(x0) & np.isfinite(x1)
-    with np.errstate(invalid="ignore"):
-        ok &= np.all(x0[:, None] * ax + x1[:, None] * ay <= bound, axis=1)
-    return ok
-
-
-def _first_least(n: int, width: int, row, col, cost):
-    """Per row of an (n, width) table holding ``cost`` at ``(row, col)`` and inf elsewhere: the column of least
-    cost (the first on ties) and whether it is finite."""
-    table = np.full((n, width), np.inf)
-    table[row, col] = cost
-    k = np.argmin(table, axis=1)
-    return k, np.isfinite(table[np.arange(n), k])
-
-
-def _power_optimum_fast(side: _Side, a=None, c=None, line=None, conflicts: bool = False):
-    """The result of :func:`_power_optimum` (the exact power optimum over the rows (a, c)), found in stages.
-
-    1. The unconstrained minimiser, where it meets every row.
-    2. Elsewhere the optimum lies on the boundary. With one active row ``k`` it is the minimiser on line ``k``
-       and KKT gives ``grad f(x*) = -l a_k``, ``l > 0``; convexity of ``f`` along the segment to the
-       unconstrained minimiser ``x_u`` gives ``grad f(x*) . (x_u - x*) < 0``, so ``a_k . x_u > c_k``: row ``k``
-       is violated at ``x_u``. Conversely, a violated row's line minimiser that is feasible is the optimum:
-       the sublevel set ``{f < f(x_k)}`` is an ellipse tangent to line ``k`` at ``x_k`` on the side of ``x_u``,
-       outside the polygon. So only the line minimisers of violated rows are tried; the feasible one of least
-       cost is taken.
-    3. Otherwise the optimum is the vertex of two active rows ``j, k`` with multipliers ``l_j, l_k >= 0`` (not
-       both 0); the same argument gives ``l_j (a_j . x_u - c_j) + l_k (a_k . x_u - c_k) > 0``, so one of the
-       two is violated at ``x_u``. Only such pairs are formed, only those whose multipliers are non-negative
-       (within ``_KKT_RTOL``) are tested for feasibility, and the feasible one of least cost is taken.
-    4. Sides still without a point are infeasible or degenerate. With ``conflicts`` (the 15 rows of table
-       3-1) their Farkas certificates (:func:`_conflicts`) are computed; a certificate below ``-tol`` proves
-       the polygon widened by the tolerance empty, and every other side gets the full enumeration of
-       :func:`_power_optimum`.
-
-    Every candidate is computed with the same floating-point operations as in :func:`_power_optimum`, so the
-    point returned is one of its candidates and meets the same feasibility test; the two differ only where
-    several candidates pass that test within the tolerance.
-
-    Parameters
-    ----------
-    side : _Side
-    a, c, line : ndarray (b, R, 2), (b, R), (b, R), optional
-        The rows; default: the side's own (table 3-1), the only ones ``conflicts`` accepts.
-    conflicts : bool
-
-    Returns
-    -------
-    x : ndarray (b, 2)
-    found : ndarray of bool (b,)
-    conflicting : ndarray of bool (b, 15) or None
-        With ``conflicts``: :func:`_conflicts` of the sides not found (False elsewhere).
-    """
-    own = a is None
-    if own:
-        ax, ay, c, line = side.ax, side.ay, side.c, side.line
-    else:
-        ax, ay = np.ascontiguousarray(a[..., 0]), np.ascontiguousarray(a[..., 1])
-    if conflicts and not own:
-        raise ValueError("conflicts need the rows of table 3-1")
-    b, n_rows = c.shape
-    bound = c + side.tol[:, None]
-    q00, q01, q10, q11, p0, p1 = _quadratic_terms(side)
-    det = q00 * q11 - q01 * q10
-    xu0 = -(q11 * p0 - q01 * p1) / det
-    xu1 = -(q00 * p1 - q10 * p0) / det
-    # 1. Unconstrained minimiser.
-    dot = xu0[:, None] * ax + xu1[:, None] * ay
-    found = np.all(dot <= bound, axis=1) & np.isfinite(xu0) & np.isfinite(xu1)
-    x = np.stack([xu0, xu1], axis=-1)
-    rest = np.flatnonzero(~found)
-    conflicting = np.zeros((b, _NC), dtype=bool) if conflicts else None
-    if rest.size == 0:
-        return x, found, conflicting
-    # 2. Line minimisers of the rows violated at x_u (formulas of _power_candidates).
-    with np.errstate(invalid="ignore"):
-        violated = (dot[rest] > c[rest]) & line[rest]
-    cr, axr, ayr = c[rest], ax[rest], ay[rest]
-    g00, g01, g10, g11 = (v[rest, None] for v in (q00, q01, q10, q11))
-    x00, x01 = cr * axr, cr * ayr
-    d0, d1 = -ayr, axr
-    den = d0 * (g00 * d0 + g01 * d1) + d1 * (g10 * d0 + g11 * d1)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        s = -(d0 * ((g00 * x00 + g01 * x01) + p0[rest, None]) + d1 * ((g10 * x00 + g11 * x01) + p1[rest, None])) \
-            / np.where(line[rest], den, 1.0)
-        i, k = np.nonzero(violated)
-        rows = rest[i]
-        s_ik = s[i, k]
-        px = x00[i, k] + s_ik * d0[i, k]
-        py = x01[i, k] + s_ik * d1[i, k]
-    ok = _meets_rows(ax[rows], ay[rows], bound[rows], px, py)
-    kbest, got = _first_least(rest.size, n_rows, i[ok], k[ok], _power_at(side, rows[ok], px[ok], py[ok]))
-    if got.any():
-        sel = np.flatnonzero(got)
-        pick = np.zeros((rest.size, n_rows), dtype=np.intp)
-        pick[i, k] = np.arange(i.size)
-        m = pick[sel, kbest[sel]]
-        x[rest[sel], 0], x[rest[sel], 1] = px[m], py[m]
-        found[rest[sel]] = True
-    violated, rest = violated[~got], rest[~got]
-    if rest.size == 0:
-        return x, found, conflicting
-    # 3. Vertices of a violated row and any other row with non-negative multipliers (formulas of _vertices).
-    pj, pk = _pairs(n_rows)
-    lines = line[rest]
-    touch = (violated[:, pj] | violated[:, pk]) & lines[:, pj] & lines[:, pk]
-    i, m = np.nonzero(touch)
-    rows, j, k = rest[i], pj[m], pk[m]
-    aj0, aj1, ak0, ak1 = ax[rows, j], ay[rows, j], ax[rows, k], ay[rows, k]
-    cj, ck = c[rows, j], c[rows, k]
-    det = aj0 * ak1 - aj1 * ak0
-    valid = np.abs(det) > _PARALLEL
-    safe = np.where(valid, det, 1.0)
-    v0 = (cj * ak1 - ck * aj1) / safe
-    v1 = (aj0 * ck - ak0 * cj) / safe
-    with np.errstate(invalid="ignore", over="ignore"):
-        gx = q00[rows] * v0 + q01[rows] * v1 + p0[rows]          # half the gradient of f at the vertex
-        gy = q10[rows] * v0 + q11[rows] * v1 + p1[rows]
-        sign = np.sign(det)
-        slack_g = _KKT_RTOL * (np.abs(gx) + np.abs(gy))
-        kkt = valid & ((gy * ak0 - gx * ak1) * sign >= -slack_g) & ((gx * aj1 - gy * aj0) * sign >= -slack_g)
-    i, m, rows, v0, v1 = i[kkt], m[kkt], rows[kkt], v0[kkt], v1[kkt]
-    ok = _meets_rows(ax[rows], ay[rows], bound[rows], v0, v1)
-    mbest, got = _first_least(rest.size, pj.size, i[ok], m[ok], _power_at(side, rows[ok], v0[ok], v1[ok]))
-    if got.any():
-        sel = np.flatnonzero(got)
-        pick = np.zeros((rest.size, pj.size), dtype=np.intp)
-        pick[i, m] = np.arange(i.size)
-        n = pick[sel, mbest[sel]]
-        x[rest[sel], 0], x[rest[sel], 1] = v0[n], v1[n]
-        found[rest[sel]] = True
-    rest = rest[~got]
-    if rest.size == 0:
-        return x, found, conflicting
-    # 4. Infeasible (proved by a certificate) or left to the full enumeration.
-    if conflicts:
-        sets, proved = _conflicts(side.take(rest), with_proof=True)
-        conflicting[rest] = sets
-        rest = rest[~proved]
-    if rest.size:
-        sub = side.take(rest)
-        xf, ff, _ = _power_optimum(sub, sub.a if own else a[rest], c[rest], line[rest])
-        x[rest[ff]] = xf[ff]
-        found[rest] = ff
-        if conflicts:
-            conflicting[rest[ff]] = False
-    return x, found, conflicting
-
-
 def _piece_rows(side: _Side, t):
     """Rows ``s T_i - t mu_i N_i <= 0`` of the six ratio pieces at level ``t`` (b,): (b, 6, 2), (b, 6)."""
     a = np.empty((side.b, 6, 2))
@@ -715,110 +546,612 @@ def _traction_optimum(side: _Side, x_power, found_power):
 
 def _thesis_heuristic(side: _Side):
     """Thesis 3.4.2: returns the point (b, 2) and whether the heuristic produced one (b,)."""
-    q, p = _quadratic_form(side)
-    xu = _unconstrained(q, p)
-    slack = _slack(side.a, side.c, xu[:, None, :])[:, 0]                 # (b, 15)
-    violated = slack > side.tol[:, None]
+    ax, ay, c, line, tol = side.ax, side.ay, side.c, side.line, side.tol
+    q00, q01, q10, q11, p0, p1 = _quadratic_terms(side)
+    det = q00 * q11 - q01 * q10
+    xu0 = -(q11 * p0 - q01 * p1) / det
+    xu1 = -(q00 * p1 - q10 * p0) / det
+    slack = xu0[:, None] * ax + xu1[:, None] * ay - c                    # (b, 15)
+    violated = slack > tol[:, None]
     nviol = violated.sum(axis=1)
+    x = np.stack([xu0, xu1], axis=-1)
     # One violated constraint: closest point of its line (Euclidean).
-    k1 = np.argmax(violated, axis=1)
-    rows = np.arange(side.b)
-    a1, s1 = side.a[rows, k1], slack[rows, k1]
-    x_one = xu - s1[:, None] * a1
-    one_ok = side.line[rows, k1]
+    one = np.flatnonzero(nviol == 1)
+    k1 = np.argmax(violated[one], axis=1)
+    s1 = slack[one, k1]
+    x[one, 0], x[one, 1] = xu0[one] - s1 * ax[one, k1], xu1[one] - s1 * ay[one, k1]
+    produced = nviol == 0
+    produced[one] = line[one, k1]
     # Several: intersections of a violated line with any other line; the feasible one of least power.
-    xv, vv = _vertices(side.a, side.c, side.line, _PAIRS)
-    touches = violated[:, _PAIRS[:, 0]] | violated[:, _PAIRS[:, 1]]
-    feas = _feasible_points(side.a, side.c, side.tol, xv, vv & touches)
-    x_many, found_many, _ = _best(xv, feas, side.power(xv))
-    x = np.where((nviol == 0)[:, None], xu, np.where((nviol == 1)[:, None], x_one, x_many))
-    produced = (nviol == 0) | ((nviol == 1) & one_ok) | ((nviol >= 2) & found_many)
+    many = np.flatnonzero(nviol >= 2)
+    viol, lines = violated[many], line[many]
+    i, m = np.nonzero((viol[:, _PAIRS[:, 0]] | viol[:, _PAIRS[:, 1]]) & lines[:, _PAIRS[:, 0]] & lines[:, _PAIRS[:, 1]])
+    rows = many[i]
+    v0, v1, valid, _ = _vertex_points(ax, ay, c, rows, _PAIRS[m, 0], _PAIRS[m, 1])
+    ok = valid & _meets_rows(ax, ay, c + tol[:, None], rows, v0, v1)
+    pick = _least_per_side(many.size, i[ok], _power_at(side, rows[ok], v0[ok], v1[ok]))
+    got = pick >= 0
+    sel = np.flatnonzero(ok)[pick[got]]
+    x[many[got], 0], x[many[got], 1] = v0[sel], v1[sel]
+    produced[many[got]] = True
     return x, produced
 
 
 _EPS = np.finfo(float).eps
-_CONFLICT_CHUNK = 256            # sides per block of the triple search (keeps its (b, 455) arrays in cache)
+_CONFLICT_CHUNK = 256            # sides per block of the full triple enumeration (keeps (b, 455) arrays in cache)
 # Pair numbers (in _PAIRS) of the cross products a_t1 x a_t2, a_t0 x a_t2 and a_t0 x a_t1 of each triple.
 _PAIR_NUMBER = {tuple(pair): n for n, pair in enumerate(_PAIRS.tolist())}
 _TRIPLE_PAIRS = np.array([[_PAIR_NUMBER[(t1, t2)], _PAIR_NUMBER[(t0, t2)], _PAIR_NUMBER[(t0, t1)]]
                           for t0, t1, t2 in _TRIPLES.tolist()], dtype=np.intp)
+_TRIPLE_NUMBER = np.full((_NC, _NC, _NC), -1, dtype=np.intp)     # number in _TRIPLES of rows t0 < t1 < t2
+_TRIPLE_NUMBER[_TRIPLES[:, 0], _TRIPLES[:, 1], _TRIPLES[:, 2]] = np.arange(len(_TRIPLES))
+_LP_ITERATIONS = 30              # simplex pivots before a side is left to the full enumeration
+_OBLIQUE = 1e-3                  # least |normal component| of the row that starts the simplex
+_NEAR = 6                        # rows of least slack at the LP optimum whose triples are evaluated
+_NEAR_TRIPLES = np.array(list(itertools.combinations(range(_NEAR), 3)), dtype=np.intp)
+_NEAR_PARALLEL = 1e-3            # pairs with _PARALLEL < |a_j x a_k| below this have all their triples evaluated
 
 
-def _conflicts(side: _Side, with_proof: bool = False):
-    """A minimal infeasible subset (b, 15) of each side's rows (Farkas certificates).
+def _triple_values(x0, y0, c0, x1, y1, c1, x2, y2, c2):
+    """Certificates of triples of rows (normals ``(x_m, y_m)``, offsets ``c_m``, listed in increasing row
+    order; arrays of one shape), computed as in the enumeration of :func:`_least_triples_full`, inf where the
+    normals do not positively span the plane; and the weight sums ``sum l``."""
+    l0 = x1 * y2 - y1 * x2
+    l1 = -(x0 * y2 - y0 * x2)
+    l2 = x0 * y1 - y0 * x1
+    total = l0 + l1 + l2
+    spans = ((np.minimum(np.minimum(l0, l1), l2) > _PARALLEL)
+             | (np.maximum(np.maximum(l0, l1), l2) < -_PARALLEL))
+    num = l0 * c0 + l1 * c1 + l2 * c2
+    return np.divide(num, total, out=np.full(num.shape, np.inf), where=spans), total
 
-    Singletons are constant rows ``0 <= c`` with ``c < 0``; pairs are opposite parallel rows, certificate
-    ``(c_j + c_k) / 2``; triples are rows whose normals positively span the plane, with weights proportional
-    to the opposite cross products. The set of the least certificate below ``-tol`` is reported, singletons
-    before pairs before triples; where none is below ``-tol`` (borderline), the least of all.
 
-    With ``with_proof``, also returns (b,) whether the reported certificate proves that no point meets every
-    row within ``tol``: it is below ``-tol`` by more than its rounding error, which includes the residual
-    ``|sum l_k a_k|`` of the weights times a bound of ``|x|`` from the saturation rows 1 to 4.
+def _least_triples_full(ax, ay, c):
+    """Least triple certificate of every side by enumerating the 455 triples: value, triple number and
+    ``|sum l|`` (b,).
+
+    The weights of rows ``t0 < t1 < t2`` are ``(a_t1 x a_t2, a_t2 x a_t0, a_t0 x a_t1)``, all negated if their
+    sum is negative; the normals positively span when every (negated) weight exceeds ``_PARALLEL``; the
+    certificate is ``sum l c / sum l`` (the negation cancels). Ties go to the first triple of ``_TRIPLES``.
     """
-    b = side.b
-    ax, ay, c, line, tol = side.ax, side.ay, side.c, side.line, side.tol
-    out = np.zeros((b, _NC), dtype=bool)
+    b = c.shape[0]
+    m3, best3, total3 = np.empty(b), np.empty(b, dtype=np.intp), np.empty(b)
     pj, pk = _PAIRS[:, 0], _PAIRS[:, 1]
-    rows = np.arange(b)
-    # Singletons: constant rows 0 <= c with c < 0.
-    v1 = np.where(line, np.inf, c)
-    best1 = np.argmin(v1, axis=1)
-    m1 = v1[rows, best1]
-    # Pairs of opposite parallel rows (the normals of non-lines are 0: never opposite, never spanning).
-    m2, best2, m3, best3, total3 = (np.empty(b), np.empty(b, dtype=np.intp), np.empty(b),
-                                    np.empty(b, dtype=np.intp), np.empty(b))
+    t0, t1, t2 = _TRIPLES[:, 0], _TRIPLES[:, 1], _TRIPLES[:, 2]
     for start in range(0, b, _CONFLICT_CHUNK):
         sl = slice(start, min(start + _CONFLICT_CHUNK, b))
-        n = sl.stop - sl.start
-        r = np.arange(n)
-        axj, ayj, axk, ayk = ax[sl, pj], ay[sl, pj], ax[sl, pk], ay[sl, pk]
-        cross = axj * ayk - ayj * axk                                   # (n, 105) a_j x a_k
-        opposite = (np.abs(cross) <= _PARALLEL) & (axj * axk + ayj * ayk < 0.0)
-        v2 = np.where(opposite, 0.5 * (c[sl, pj] + c[sl, pk]), np.inf)
-        best2[sl] = np.argmin(v2, axis=1)
-        m2[sl] = v2[r, best2[sl]]
-        # Triples: weights (a_t1 x a_t2, a_t2 x a_t0, a_t0 x a_t1), negated if their sum is negative; they
-        # positively span when all (negated) weights exceed _PARALLEL. Certificate sum l c / sum l.
+        r = np.arange(sl.stop - sl.start)
+        cross = ax[sl, pj] * ay[sl, pk] - ay[sl, pj] * ax[sl, pk]            # (n, 105) a_j x a_k
         l0 = cross[:, _TRIPLE_PAIRS[:, 0]]
         l1 = -cross[:, _TRIPLE_PAIRS[:, 1]]
         l2 = cross[:, _TRIPLE_PAIRS[:, 2]]
         total = l0 + l1 + l2
-        low = np.minimum(np.minimum(l0, l1), l2)
-        high = np.maximum(np.maximum(l0, l1), l2)
-        spans = (low > _PARALLEL) | (high < -_PARALLEL)
+        spans = ((np.minimum(np.minimum(l0, l1), l2) > _PARALLEL)
+                 | (np.maximum(np.maximum(l0, l1), l2) < -_PARALLEL))
         ct = c[sl]
-        num = l0 * ct[:, _TRIPLES[:, 0]] + l1 * ct[:, _TRIPLES[:, 1]] + l2 * ct[:, _TRIPLES[:, 2]]
+        num = l0 * ct[:, t0] + l1 * ct[:, t1] + l2 * ct[:, t2]
         v3 = np.divide(num, total, out=np.full(num.shape, np.inf), where=spans)
         best3[sl] = np.argmin(v3, axis=1)
         m3[sl] = v3[r, best3[sl]]
         total3[sl] = np.abs(total[r, best3[sl]])
+    return m3, best3, total3
+
+
+def _lp_point(ax, ay, c, cmax):
+    """A maximiser ``y`` (b, 2) of ``min_k (c_k - a_k . y)`` over rows that include the box rows 1 to 4, and
+    whether it was found (b,).
+
+    This is the dual of the least certificate ``min sum l_k c_k`` subject to ``sum l_k a_k = 0``,
+    ``sum l_k = 1``, ``l >= 0``, solved by the simplex method on ``l``: a basis is three rows, the start is
+    the oblique row (both normal components above ``_OBLIQUE``) most violated at ``y = 0`` and the two box
+    rows that positively span the plane with it; the entering row is the one of most
+    negative reduced cost ``c_k - a_k . y - s``, the leaving one follows from the ratio test. Sides that have
+    not converged after ``_LP_ITERATIONS`` pivots, or have no oblique row, are not found.
+    """
+    b = c.shape[0]
+    rows = np.arange(b)
+    y = np.zeros((b, 2))
+    ok = np.zeros(b, dtype=bool)
+    oblique = np.minimum(np.abs(ax[:, 4:]), np.abs(ay[:, 4:])) > _OBLIQUE
+    k = 4 + np.argmin(np.where(oblique, c[:, 4:], np.inf), axis=1)         # the most violated at y = 0
+    basis = np.stack([np.where(ax[rows, k] > 0.0, 1, 0), np.where(ay[rows, k] > 0.0, 3, 2), k], axis=1)
+    act = np.flatnonzero(oblique[rows, k - 4])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(_LP_ITERATIONS):
+            if act.size == 0:
+                break
+            t = basis[act]
+            n = np.arange(act.size)
+            x0, x1, x2 = ax[act, t[:, 0]], ax[act, t[:, 1]], ax[act, t[:, 2]]
+            y0, y1, y2 = ay[act, t[:, 0]], ay[act, t[:, 1]], ay[act, t[:, 2]]
+            c0, c1, c2 = c[act, t[:, 0]], c[act, t[:, 1]], c[act, t[:, 2]]
+            l0, l1, l2 = x1 * y2 - y1 * x2, x2 * y0 - y2 * x0, x0 * y1 - y0 * x1
+            total = l0 + l1 + l2                                            # det of the basis
+            # The point where the three rows have equal slack s.
+            d0, d1 = c0 - c2, c1 - c2
+            px = (d0 * (y1 - y2) - d1 * (y0 - y2)) / total
+            py = ((x0 - x2) * d1 - (x1 - x2) * d0) / total
+            s = (l0 * c0 + l1 * c1 + l2 * c2) / total
+            reduced = c[act] - px[:, None] * ax[act] - py[:, None] * ay[act] - s[:, None]
+            reduced[n[:, None], t] = np.inf
+            e = np.argmin(reduced, axis=1)
+            done = reduced[n, e] >= -8.0 * _EPS * (cmax[act] + np.abs(px) + np.abs(py))
+            y[act, 0], y[act, 1] = px, py
+            ok[act[done]] = True
+            # Ratio test: beta = B^-1 (a_e, 1); the leaving row minimises l_m / beta_m over beta_m > 0.
+            ex, ey = ax[act, e], ay[act, e]
+            beta = np.stack([l0 + (x2 * ey - y2 * ex) + (ex * y1 - ey * x1),
+                             l1 + (x0 * ey - y0 * ex) + (ex * y2 - ey * x2),
+                             l2 + (x1 * ey - y1 * ex) + (ex * y0 - ey * x0)], axis=1) / total[:, None]
+            weight = np.maximum(np.stack([l0, l1, l2], axis=1) / total[:, None], 0.0)
+            ratio = np.where(beta > _PARALLEL, weight / beta, np.inf)
+            leave = np.argmin(ratio, axis=1)
+            move = ~done & np.isfinite(ratio[n, leave])
+            basis[act[move], leave[move]] = e[move]
+            act = act[move]
+    ok &= np.isfinite(y).all(axis=1)
+    return np.where(ok[:, None], y, 0.0), ok
+
+
+def _lp_optimum(ax, ay, c) -> dict:
+    """:func:`_lp_point` (``y`` is 0 where not found) with the slacks ``sigma`` (b, R) there and ``cmax``."""
+    cmax = np.max(np.abs(c), axis=1)
+    y, ok = _lp_point(ax, ay, c, cmax)
+    return dict(y=y, ok=ok, cmax=cmax, sigma=c - y[:, 0, None] * ax - y[:, 1, None] * ay)
+
+
+def _certificates(side: _Side, lp: dict) -> dict:
+    """Least Farkas certificates of each size (see :func:`_conflicts`), with ``lp`` = :func:`_lp_optimum`.
+
+    Returns a dict of (b,) arrays: ``m1, best1`` (constant rows), ``m2, best2`` (pair number), ``m3, best3,
+    total3`` (triple number and ``|sum l|`` of the least certificate among the triples of the ``_NEAR`` rows
+    of least slack at the LP point; :func:`_conflict_sets` makes it the least of all triples) and
+    ``proved``: a certificate is below ``-tol`` by more than its rounding error, which includes the residual
+    ``|sum l_k a_k|`` times a bound of ``|x|`` from the saturation rows 1 to 4, so no point meets every row
+    within ``tol``. The LP data are kept for :func:`_conflict_sets`.
+    """
+    ax, ay, c, line, tol = side.ax, side.ay, side.c, side.line, side.tol
+    rows = np.arange(side.b)
+    pj, pk = _PAIRS[:, 0], _PAIRS[:, 1]
+    # Singletons: constant rows 0 <= c with c < 0.
+    v1 = np.where(line, np.inf, c)
+    best1 = np.argmin(v1, axis=1)
+    m1 = v1[rows, best1]
+    # Pairs of opposite parallel rows, certificate (c_j + c_k) / 2 (non-lines have zero normals: never
+    # opposite, never spanning).
+    abs_cross = np.abs(ax[:, pj] * ay[:, pk] - ay[:, pj] * ax[:, pk])            # |a_j x a_k| (b, 105)
+    s2, n2 = np.nonzero(abs_cross <= _PARALLEL)
+    j2, k2 = pj[n2], pk[n2]
+    opposite = ax[s2, j2] * ax[s2, k2] + ay[s2, j2] * ay[s2, k2] < 0.0
+    s2, n2, j2, k2 = s2[opposite], n2[opposite], j2[opposite], k2[opposite]
+    v2 = 0.5 * (c[s2, j2] + c[s2, k2])
+    pick = _least_per_side(side.b, s2, v2)
+    m2 = np.where(pick >= 0, v2[pick], np.inf)
+    best2 = np.where(pick >= 0, n2[pick], 0)
+    # Triples of the rows of least slack at the LP point (local triples come in the order of their numbers).
+    sigma = lp["sigma"]
+    least = np.min(sigma, axis=1)
+    order = np.argpartition(sigma, _NEAR, axis=1)
+    near = np.sort(order[:, :_NEAR], axis=1)
+    next_gap = sigma[rows, order[:, _NEAR]] - least
+    nx, ny, nc = (np.take_along_axis(v, near, axis=1) for v in (ax, ay, c))
+    p, q, r = _NEAR_TRIPLES[:, 0], _NEAR_TRIPLES[:, 1], _NEAR_TRIPLES[:, 2]
+    v3, total = _triple_values(nx[:, p], ny[:, p], nc[:, p], nx[:, q], ny[:, q], nc[:, q],
+                               nx[:, r], ny[:, r], nc[:, r])
+    j = np.argmin(v3, axis=1)
+    m3 = v3[rows, j]
+    best3 = _TRIPLE_NUMBER[near[rows, p[j]], near[rows, q[j]], near[rows, r[j]]]
+    total3 = np.abs(total[rows, j])
+    # Proofs.
+    reach = np.hypot(np.maximum(c[:, 0], c[:, 1]), np.maximum(c[:, 2], c[:, 3])) + 2.0 * tol
+    size = lp["cmax"] + reach
+    j2, k2 = pj[best2], pk[best2]
+    gap2 = np.hypot(ax[rows, j2] + ax[rows, k2], ay[rows, j2] + ay[rows, k2])       # |a_j + a_k|
+    with np.errstate(invalid="ignore"):
+        proved = ((m1 < -tol)
+                  | (m2 + tol + 0.5 * gap2 * reach + 16.0 * _EPS * size < 0.0)
+                  | (m3 + tol + 16.0 * _EPS * (size + reach / np.where(total3 > 0.0, total3, np.inf)) < 0.0))
+    return dict(m1=m1, best1=best1, m2=m2, best2=best2, m3=m3, best3=best3, total3=total3, proved=proved,
+                abs_cross=abs_cross, least=least, next_gap=next_gap, y=lp["y"], ok=lp["ok"], cmax=lp["cmax"])
+
+
+def _exact_least_triples(side: _Side, cert: dict):
+    """The least triple certificate (value, triple number) of :func:`_least_triples_full`, from
+    :func:`_certificates` where provably equal, by the full enumeration elsewhere.
+
+    At any point ``y``, with ``sigma_k = c_k - a_k . y``, a triple's certificate is ``sum w_k sigma_k +
+    (sum w_k a_k) . y`` with the weights ``w = l / sum l``; the second term is a rounding residual below
+    ``10 eps |y| / sum l``. A triple that passes the span test and has no pair with ``|a_j x a_k| <
+    _NEAR_PARALLEL`` has every weight at least ``_NEAR_PARALLEL / 3``, so at the LP point (slacks at least
+    ``least``) its certificate exceeds ``least + w_k (sigma_k - least)`` minus that residual for each of its
+    rows. Hence, once the triples of the nearly parallel pairs are added, no triple with a row outside the
+    ``_NEAR`` rows of least slack can reach the least value ``m3`` found when the next row's slack gap
+    exceeds the bound below; there the result is exact.
+    """
+    ax, ay, c = side.ax, side.ay, side.c
+    m3, best3 = cert["m3"].copy(), cert["best3"].copy()
+    abs_cross = cert["abs_cross"]
+    side_p, pair_p = np.nonzero((abs_cross > _PARALLEL) & (abs_cross < _NEAR_PARALLEL))
+    if side_p.size:
+        tj, tk = _PAIRS[pair_p, 0, None], _PAIRS[pair_p, 1, None]
+        third = np.arange(_NC)[None, :]
+        tri = np.sort(np.stack(np.broadcast_arrays(tj, tk, third), axis=-1), axis=-1)   # (m, 15, 3)
+        r = side_p[:, None]
+        vp, _ = _triple_values(*(v[r, tri[..., i]] for i in range(3) for v in (ax, ay, c)))
+        vp = np.where((third != tj) & (third != tk), vp, np.inf).ravel()
+        nump = _TRIPLE_NUMBER[tri[..., 0], tri[..., 1], tri[..., 2]].ravel()
+        sp = np.repeat(side_p, _NC)
+        order = np.lexsort((nump, vp, sp))                  # by side, then value, then triple number
+        first = order[np.r_[True, sp[order][1:] != sp[order][:-1]]]
+        s1, v1, n1 = sp[first], vp[first], nump[first]
+        better = (v1 < m3[s1]) | ((v1 == m3[s1]) & (n1 < best3[s1]))
+        m3[s1[better]], best3[s1[better]] = v1[better], n1[better]
+    ynorm = np.abs(cert["y"][:, 0]) + np.abs(cert["y"][:, 1])     # at least |y|
+    slack_err = 8.0 * _EPS * (cert["cmax"] + ynorm)                # error of a computed slack
+    value_err = 8.0 * _EPS * cert["cmax"]                          # error of a computed certificate
+    with np.errstate(invalid="ignore"):
+        excess = np.maximum(m3 + value_err + slack_err - cert["least"], 0.0)
+        bound = (3.001 / _NEAR_PARALLEL) * (excess + 3.4 * _EPS * ynorm / _NEAR_PARALLEL) + 2.0 * slack_err
+        exact = cert["ok"] & np.isfinite(m3) & (cert["next_gap"] > bound)
+    return m3, best3, exact
+
+
+def _conflict_sets(side: _Side, cert: dict) -> np.ndarray:
+    """The minimal infeasible subsets (b, 15) of :func:`_conflicts` from :func:`_certificates`."""
+    tol = side.tol
+    m1, m2 = cert["m1"], cert["m2"]
     use1 = m1 < -tol
     use2 = ~use1 & (m2 < -tol)
+    m3, best3 = cert["m3"], cert["best3"]
+    need = ~use1 & ~use2                          # the triple matters unless a singleton or a pair decides
+    if need.any():
+        m3, best3, exact = _exact_least_triples(side, cert)
+        redo = np.flatnonzero(need & ~exact)
+        if redo.size:
+            m3[redo], best3[redo], _ = _least_triples_full(side.ax[redo], side.ay[redo], side.c[redo])
     use3 = ~use1 & ~use2 & (m3 < -tol)
-    certain = use1 | use2 | use3
-    rest = ~certain                              # borderline: the most negative certificate of any size
+    rest = ~(use1 | use2 | use3)                 # borderline: the most negative certificate of any size
     pick = np.argmin(np.stack([m1, m2, m3], axis=1), axis=1)
     use1 |= rest & (pick == 0)
     use2 |= rest & (pick == 1)
     use3 |= rest & (pick == 2)
-    out[rows[use1], best1[use1]] = True
+    rows = np.arange(side.b)
+    out = np.zeros((side.b, _NC), dtype=bool)
+    out[rows[use1], cert["best1"][use1]] = True
     for col in range(2):
-        out[rows[use2], _PAIRS[best2[use2], col]] = True
+        out[rows[use2], _PAIRS[cert["best2"][use2], col]] = True
     for col in range(3):
         out[rows[use3], _TRIPLES[best3[use3], col]] = True
-    if not with_proof:
-        return out
-    # Rounding bounds. |x| <= reach on the rows 1 to 4 (unit normals +-e1, +-e2) widened by tol.
-    reach = np.hypot(np.maximum(c[:, 0], c[:, 1]), np.maximum(c[:, 2], c[:, 3])) + 2.0 * tol
-    size = np.max(np.abs(c), axis=1) + reach
-    j2, k2 = _PAIRS[best2, 0], _PAIRS[best2, 1]
-    gap2 = np.hypot(ax[rows, j2] + ax[rows, k2], ay[rows, j2] + ay[rows, k2])       # |a_j + a_k|
+    return out
+
+
+def _conflicts(side: _Side) -> np.ndarray:
+    """A minimal infeasible subset (b, 15) of each side's rows (Farkas certificates).
+
+    Singletons are constant rows ``0 <= c`` with ``c < 0``; pairs are opposite parallel rows, certificate
+    ``(c_j + c_k) / 2``; triples are rows whose normals positively span the plane, with weights proportional
+    to the opposite cross products, certificate ``sum l c / sum l``. The set of the least certificate below
+    ``-tol`` is reported, singletons before pairs before triples (the first in :data:`_PAIRS` or
+    :data:`_TRIPLES` on ties); where none is below ``-tol`` (borderline), the least of all.
+    """
+    return _conflict_sets(side, _certificates(side, _lp_optimum(side.ax, side.ay, side.c)))
+
+
+_KKT_RTOL = 1e-9                 # vertex multipliers above -_KKT_RTOL |gradient| count as non-negative
+
+
+def _quadratic_terms(side: _Side):
+    """The entries ``q00, q01, q10, q11, p0, p1`` (b,) of :func:`_quadratic_form`, rounded the same way."""
+    m0, m1 = side.e_t[:, 2, 0], side.e_t[:, 2, 1]
+    w0, w1, w2 = side.w[:, 0], side.w[:, 1], side.w[:, 2]
+    f2 = side.f_t[:, 2]
+    return w0 + w2 * m0 * m0, w2 * m0 * m1, w2 * m1 * m0, w1 + w2 * m1 * m1, w2 * f2 * m0, w2 * f2 * m1
+
+
+def _line_points(terms, ax, ay, c, line, rows, k):
+    """Power minimisers on the lines ``k`` of the sides ``rows`` (candidate lists (K,)), computed as in
+    :func:`_power_candidates`."""
+    q00, q01, q10, q11, p0, p1 = (v[rows] for v in terms)
+    ck, a0, a1 = c[rows, k], ax[rows, k], ay[rows, k]
+    x00, x01 = ck * a0, ck * a1
+    d0, d1 = -a1, a0
+    den = d0 * (q00 * d0 + q01 * d1) + d1 * (q10 * d0 + q11 * d1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = -(d0 * ((q00 * x00 + q01 * x01) + p0) + d1 * ((q10 * x00 + q11 * x01) + p1)) \
+            / np.where(line[rows, k], den, 1.0)
+        return x00 + s * d0, x01 + s * d1
+
+
+def _vertex_points(ax, ay, c, rows, j, k):
+    """Intersections of the lines ``j`` and ``k`` of the sides ``rows`` (candidate lists (K,)), computed as
+    in :func:`_vertices`, and whether they exist (not parallel)."""
+    aj0, aj1, ak0, ak1 = ax[rows, j], ay[rows, j], ax[rows, k], ay[rows, k]
+    cj, ck = c[rows, j], c[rows, k]
+    det = aj0 * ak1 - aj1 * ak0
+    valid = np.abs(det) > _PARALLEL
+    safe = np.where(valid, det, 1.0)
+    return (cj * ak1 - ck * aj1) / safe, (aj0 * ck - ak0 * cj) / safe, valid, det
+
+
+def _power_at(side: _Side, rows, x0, x1):
+    """``sum_i w_i T_i^2`` of the sides ``rows`` at the points ``(x0, x1)`` (all (K,)), as :meth:`_Side.power`."""
+    t3 = x0 * side.e_t[rows, 2, 0] + x1 * side.e_t[rows, 2, 1] + side.f_t[rows, 2]
+    w = side.w[rows]
+    return w[:, 0] * x0 * x0 + w[:, 1] * x1 * x1 + w[:, 2] * t3 * t3
+
+
+def _meets_rows(ax, ay, bound, rows, x0, x1):
+    """Whether the points ``(x0, x1)`` (K,) meet every row ``a . x <= bound`` of their sides ``rows``, as
+    :func:`_feasible_points` (NaN never does)."""
+    ok = np.isfinite(x0) & np.isfinite(x1)
     with np.errstate(invalid="ignore"):
-        proof2 = m2 + tol + 0.5 * gap2 * reach + 16.0 * _EPS * size < 0.0
-        proof3 = m3 + tol + 16.0 * _EPS * (size + reach / np.where(total3 > 0.0, total3, np.inf)) < 0.0
-    proved = (use1 & (m1 < -tol)) | (use2 & proof2) | (use3 & proof3)
-    return out, proved
+        ok &= np.all(x0[:, None] * ax[rows] + x1[:, None] * ay[rows] <= bound[rows], axis=1)
+    return ok
+
+
+def _least_per_side(n: int, owner, cost):
+    """Per side ``0..n-1``: the candidate (index into the lists ``owner, cost``) of least cost, the first one
+    on ties, -1 where the side has none. ``owner`` must be non-decreasing (candidates grouped by side, in
+    their order of preference)."""
+    pick = np.full(n, -1, dtype=np.intp)
+    if owner.size:
+        starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        group = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, owner.size]))
+        least = np.flatnonzero(cost == np.minimum.reduceat(cost, starts)[group])
+        first = least[np.r_[True, group[least][1:] != group[least][:-1]]]
+        pick[owner[first]] = first
+    return pick
+
+
+def _power_optimum_fast(side: _Side, conflicts: bool = False):
+    """The result of :func:`_power_optimum` on the side's rows (table 3-1), found in stages.
+
+    With ``f`` strictly convex, ``x_u`` its unconstrained minimiser and ``x*`` the optimum:
+
+    1. ``x* = x_u`` where ``x_u`` meets every row.
+    2. Elsewhere ``x*`` is on the boundary. If one row ``k`` is active, ``x*`` is the minimiser on line ``k``,
+       KKT gives ``grad f(x*) = -l a_k`` with ``l > 0``, and convexity along the segment to ``x_u`` gives
+       ``grad f(x*) . (x_u - x*) < 0``: ``a_k . x_u > c_k``, row ``k`` is violated at ``x_u``. Conversely the
+       line minimiser ``x_k`` of a violated row, if feasible, is ``x*``: ``{f < f(x_k)}`` is an ellipse
+       tangent to line ``k`` at ``x_k`` on the side of ``x_u``, outside the polygon. So the line minimisers
+       of the violated rows are tried, and the feasible one of least cost is taken.
+    3. With ``conflicts``: where the polygon widened by the tolerance is provably empty
+       (:func:`_certificates`, tried where the LP point of :func:`_lp_optimum` does not meet every row within
+       the tolerance), there is no optimum.
+    4. Otherwise ``x*`` is the vertex of two active rows ``j, k`` with multipliers ``l_j, l_k >= 0`` (not both
+       0), and the same argument gives ``l_j (a_j . x_u - c_j) + l_k (a_k . x_u - c_k) > 0``: one of the two
+       is violated at ``x_u``. Only such pairs are formed, only those whose multipliers are non-negative
+       (within ``_KKT_RTOL``) are tested for feasibility, and the feasible one of least cost is taken.
+    5. A candidate of :func:`_power_candidates` that passes the feasibility test at no more cost than the
+       point found (a tie, or a point outside the polygon within the tolerance) lies within a small
+       ellipse around it (:func:`_reach`); where lines other than those defining the point cross it, or
+       the point is a vertex, the candidates of those lines there are compared as :func:`_power_optimum`
+       does (least cost, then candidate order).
+    6. The sides still without a point get the full enumeration of :func:`_power_optimum`.
+
+    Every candidate is computed with the floating-point operations of :func:`_power_candidates` and tested
+    as in :func:`_power_optimum`, so the point returned is one of its candidates and passes its test.
+
+    Parameters
+    ----------
+    side : _Side
+    conflicts : bool
+        Also return :func:`_conflicts` of the sides without an optimum.
+
+    Returns
+    -------
+    x : ndarray (b, 2)
+        The optimum; ``x_u`` where there is none.
+    found : ndarray of bool (b,)
+    conflicting : ndarray of bool (b, 15) or None
+        With ``conflicts``: :func:`_conflicts` where not found, False elsewhere.
+    """
+    ax, ay, c, line, tol = side.ax, side.ay, side.c, side.line, side.tol
+    b = side.b
+    bound = c + tol[:, None]
+    cmax = np.max(np.abs(c), axis=1)
+    terms = _quadratic_terms(side)
+    q00, q01, q10, q11, p0, p1 = terms
+    det = q00 * q11 - q01 * q10
+    xu0 = -(q11 * p0 - q01 * p1) / det
+    xu1 = -(q00 * p1 - q10 * p0) / det
+    x = np.stack([xu0, xu1], axis=-1)
+    conflicting = np.zeros((b, _NC), dtype=bool) if conflicts else None
+    checked, cert = np.empty(0, dtype=np.intp), None
+    pj, pk = _PAIRS[:, 0], _PAIRS[:, 1]
+    # 1. Unconstrained minimiser.
+    dot = xu0[:, None] * ax + xu1[:, None] * ay
+    found = np.all(dot <= bound, axis=1) & np.isfinite(xu0) & np.isfinite(xu1)
+    defining = np.zeros(b, dtype=np.int8)             # rows that define the point found (0, 1 or 2)
+    number = np.zeros(b, dtype=np.intp)               # its candidate number in _power_candidates
+    rest = np.flatnonzero(~found)
+    violated = (dot[rest] > c[rest]) & line[rest]
+    # 2. Line minimisers of the rows violated at x_u.
+    i, k = np.nonzero(violated)
+    rows = rest[i]
+    px, py = _line_points(terms, ax, ay, c, line, rows, k)
+    ok = _meets_rows(ax, ay, bound, rows, px, py)
+    pick = _least_per_side(rest.size, i[ok], _power_at(side, rows[ok], px[ok], py[ok]))
+    got = pick >= 0
+    sel = np.flatnonzero(ok)[pick[got]]
+    x[rest[got], 0], x[rest[got], 1] = px[sel], py[sel]
+    found[rest[got]] = True
+    defining[rest[got]] = 1
+    number[rest[got]] = 1 + k[sel]
+    violated, rest = violated[~got], rest[~got]
+    # 3. Provably empty polygons.
+    if conflicts and rest.size:
+        lp = _lp_optimum(ax[rest], ay[rest], c[rest])
+        least = np.min(lp["sigma"], axis=1)
+        ynorm = np.abs(lp["y"][:, 0]) + np.abs(lp["y"][:, 1])
+        maybe = np.flatnonzero(least - 8.0 * _EPS * (lp["cmax"] + ynorm) <= -tol[rest])
+        checked = rest[maybe]
+        cert = _certificates(side.take(checked), {key: v[maybe] for key, v in lp.items()})
+        proved = np.zeros(rest.size, dtype=bool)
+        proved[maybe] = cert["proved"]
+        violated, rest = violated[~proved], rest[~proved]
+    # 4. Vertices of a violated row and another row, with non-negative multipliers.
+    lines = line[rest]
+    i, m = np.nonzero((violated[:, pj] | violated[:, pk]) & lines[:, pj] & lines[:, pk])
+    rows = rest[i]
+    v0, v1, valid, vdet = _vertex_points(ax, ay, c, rows, pj[m], pk[m])
+    with np.errstate(invalid="ignore", over="ignore"):
+        gx = q00[rows] * v0 + q01[rows] * v1 + p0[rows]              # half the gradient of f at the vertex
+        gy = q10[rows] * v0 + q11[rows] * v1 + p1[rows]
+        sign = np.sign(vdet)
+        slack_g = _KKT_RTOL * (np.abs(gx) + np.abs(gy))
+        aj0, aj1, ak0, ak1 = ax[rows, pj[m]], ay[rows, pj[m]], ax[rows, pk[m]], ay[rows, pk[m]]
+        keep = np.flatnonzero(valid & ((gy * ak0 - gx * ak1) * sign >= -slack_g)
+                              & ((gx * aj1 - gy * aj0) * sign >= -slack_g))
+    i, m, rows, v0, v1 = i[keep], m[keep], rows[keep], v0[keep], v1[keep]
+    ok = _meets_rows(ax, ay, bound, rows, v0, v1)
+    pick = _least_per_side(rest.size, i[ok], _power_at(side, rows[ok], v0[ok], v1[ok]))
+    got = pick >= 0
+    sel = np.flatnonzero(ok)[pick[got]]
+    x[rest[got], 0], x[rest[got], 1] = v0[sel], v1[sel]
+    found[rest[got]] = True
+    defining[rest[got]] = 2
+    number[rest[got]] = 1 + _NC + m[sel]
+    rest = rest[~got]
+    # 5. Candidates that may be taken instead of the point found (ties, points outside within the tolerance)
+    # are within (y - x)' Q (y - x) <= rho2 of it: on lines within Q-distance rho of it, that is at most
+    # rho sqrt(a_k' Q^-1 a_k) <= rho sqrt(trace Q / det Q) away.
+    rho2, slack_err, cost_err = _reach(side, terms, x, defining, number, cmax)
+    with np.errstate(invalid="ignore", over="ignore"):
+        radius = slack_err + np.sqrt(rho2 * (q00 + q11) / det * (1.0 + 1e-9))
+        near_u = found & (defining == 0) & np.any(np.abs(dot - c) <= radius[:, None], axis=1)
+        done = np.flatnonzero(near_u | (defining > 0))
+        xd = x[done]
+        close = line[done] & (np.abs(xd[:, 0, None] * ax[done] + xd[:, 1, None] * ay[done] - c[done])
+                              <= radius[done, None])
+    redo = close.sum(axis=1) > defining[done]
+    # At a vertex, the minimisers on its two lines: f(x) - f(x_j) is their Q-distance squared (both costs
+    # within cost_err where it matters, in the box).
+    two = np.flatnonzero(defining[done] == 2)
+    sides2 = done[two]
+    pair = number[sides2] - 1 - _NC
+    cost2 = _power_at(side, sides2, xd[two, 0], xd[two, 1])
+    for col in range(2):
+        lx, ly = _line_points(terms, ax, ay, c, line, sides2, _PAIRS[pair, col])
+        with np.errstate(invalid="ignore"):
+            redo[two] |= cost2 - _power_at(side, sides2, lx, ly) <= (rho2[sides2] + 2.0 * cost_err[sides2]) * (1.0 + 1e-6)
+    if redo.any():
+        # The minimisers on violated lines were all tested in step 2 (where not found, x_u was too).
+        done = done[redo]
+        tested = (dot[done] > c[done]) & (defining[done] > 0)[:, None]
+        _least_candidates(side, terms, bound, done, close[redo], tested, number[done], rho2[done], x)
+    # 6. Full enumeration.
+    if rest.size:
+        sub = side.take(rest)
+        xf, ff, _ = _power_optimum(sub, sub.a, sub.c, sub.line)
+        x[rest[ff]] = xf[ff]
+        found[rest] = ff
+    if conflicts:
+        lost = np.flatnonzero(~found)
+        pos = np.searchsorted(checked, lost)
+        known = pos < checked.size
+        known[known] = checked[pos[known]] == lost[known]
+        if np.any(known):
+            conflicting[lost[known]] = _conflict_sets(side.take(lost[known]),
+                                                      {key: v[pos[known]] for key, v in cert.items()})
+        if np.any(~known):
+            conflicting[lost[~known]] = _conflicts(side.take(lost[~known]))
+    return x, found, conflicting
+
+
+def _reach(side: _Side, terms, x, defining, number, cmax):
+    """Step 5 of :func:`_power_optimum_fast`: ``rho^2`` (b,) such that every candidate ``y`` that passes the
+    feasibility test at a computed cost no more than that of the point ``x`` found has
+    ``(y - x)' Q (y - x) <= rho^2``; and bounds (b,) of the rounding errors of a computed slack and of a
+    computed cost in the box.
+
+    For the quadratic cost ``f(y) - f(x) = g . (y - x) + (y - x)' Q (y - x)`` with ``g = grad f(x)``. With
+    any ``l >= 0`` on the rows defining ``x`` (``number``: its candidate number) and ``r = g + sum l_k a_k``,
+    ``g . (y - x) >= -sum l_k (tol + |a_k . x - c_k|) - |r| |y - x|`` for ``y`` meeting every row within
+    ``tol``. ``cmax`` is ``max_k |c_k|`` (b,). Both points are in the box of rows 1 to 4 widened by ``tol`` (``|y - x| <= D``, its diagonal),
+    where computed costs are within ``E`` of the exact ones, so a computed cost no more than that of ``x``
+    gives ``(y - x)' Q (y - x) <= 2 E + sum l_k (tol + |a_k . x - c_k|) + |r| D``. The multipliers are
+    the KKT ones of the defining rows (clipped at 0); rounding is bounded generously.
+    """
+    ax, ay, c, tol = side.ax, side.ay, side.c, side.tol
+    q00, q01, q10, q11, p0, p1 = terms
+    b = side.b
+    x0, x1 = x[:, 0], x[:, 1]
+    gx = 2.0 * (q00 * x0 + q01 * x1 + p0)
+    gy = 2.0 * (q10 * x0 + q11 * x1 + p1)
+    g_err = 8.0 * _EPS * (np.abs(q00 * x0) + np.abs(q01 * x1) + np.abs(p0) + np.abs(q10 * x0) + np.abs(q11 * x1)
+                          + np.abs(p1))
+    slack_err = 8.0 * _EPS * (np.abs(x0) + np.abs(x1) + cmax)
+    rx, ry, work = gx.copy(), gy.copy(), np.zeros(b)
+    one = np.flatnonzero(defining == 1)
+    k = number[one] - 1
+    a0, a1 = ax[one, k], ay[one, k]
+    lam = np.maximum(-(gx[one] * a0 + gy[one] * a1), 0.0)
+    rx[one] += lam * a0
+    ry[one] += lam * a1
+    work[one] = lam * (tol[one] + np.abs(x0[one] * a0 + x1[one] * a1 - c[one, k]) + slack_err[one])
+    two = np.flatnonzero(defining == 2)
+    j, k = _PAIRS[number[two] - 1 - _NC, 0], _PAIRS[number[two] - 1 - _NC, 1]
+    aj0, aj1, ak0, ak1 = ax[two, j], ay[two, j], ax[two, k], ay[two, k]
+    det = aj0 * ak1 - aj1 * ak0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam_j = np.maximum((gy[two] * ak0 - gx[two] * ak1) / det, 0.0)      # l_j a_j + l_k a_k = -g
+        lam_k = np.maximum((gx[two] * aj1 - gy[two] * aj0) / det, 0.0)
+    lam_j = np.where(np.isfinite(lam_j), lam_j, 0.0)
+    lam_k = np.where(np.isfinite(lam_k), lam_k, 0.0)
+    rx[two] += lam_j * aj0 + lam_k * ak0
+    ry[two] += lam_j * aj1 + lam_k * ak1
+    work[two] = (lam_j * (tol[two] + np.abs(x0[two] * aj0 + x1[two] * aj1 - c[two, j]) + slack_err[two])
+                 + lam_k * (tol[two] + np.abs(x0[two] * ak0 + x1[two] * ak1 - c[two, k]) + slack_err[two]))
+    b0 = np.maximum(c[:, 0], c[:, 1]) + tol
+    b1 = np.maximum(c[:, 2], c[:, 3]) + tol
+    e0, e1, f2, w = side.e_t[:, 2, 0], side.e_t[:, 2, 1], side.f_t[:, 2], side.w
+    b3 = b0 * np.abs(e0) + b1 * np.abs(e1) + np.abs(f2)
+    cost_err = 16.0 * _EPS * (w[:, 0] * b0 * b0 + w[:, 1] * b1 * b1 + w[:, 2] * b3 * b3)
+    residual = np.hypot(rx, ry) * (1.0 + 1e-9) + 2.0 * g_err + 8.0 * _EPS * (np.abs(gx) + np.abs(gy))
+    rho2 = (2.0 * cost_err + work + residual * 2.0 * np.hypot(b0, b1)) * (1.0 + 1e-9)
+    return rho2, slack_err, cost_err
+
+
+def _least_candidates(side: _Side, terms, bound, rows_t, lines, tested, number, rho2, x):
+    """Step 5 of :func:`_power_optimum_fast`: the candidate :func:`_power_optimum` takes (passing the
+    feasibility test, least cost, then least candidate number of :func:`_power_candidates`) among the point
+    ``x`` found for each side ``rows_t`` (candidate ``number``) and the candidates made of the rows ``lines``
+    (n, 15) within ``(y - x)' Q (y - x) <= rho2`` of it (:func:`_reach`): the minimisers on those lines (but
+    the ``tested`` ones) and the vertices of their pairs; into ``x``."""
+    ax, ay, c, line = side.ax, side.ay, side.c, side.line
+    q00, q01, q10, q11 = (v[rows_t] for v in terms[:4])
+    pj, pk = _PAIRS[:, 0], _PAIRS[:, 1]
+    n = rows_t.size
+    li, lk = np.nonzero(lines & ~tested)
+    lx, ly = _line_points(terms, ax, ay, c, line, rows_t[li], lk)
+    vi, vm = np.nonzero(lines[:, pj] & lines[:, pk])
+    vx, vy, valid, _ = _vertex_points(ax, ay, c, rows_t[vi], pj[vm], pk[vm])
+    vi, vm = vi[valid], vm[valid]
+    owner = np.concatenate([li, vi])
+    cx, cy = np.concatenate([lx, vx[valid]]), np.concatenate([ly, vy[valid]])
+    dx, dy = cx - x[rows_t[owner], 0], cy - x[rows_t[owner], 1]
+    with np.errstate(invalid="ignore", over="ignore"):
+        form = q00[owner] * dx * dx + (q01 + q10)[owner] * dx * dy + q11[owner] * dy * dy
+        size = q00[owner] * dx * dx + np.abs(q01 + q10)[owner] * np.abs(dx * dy) + q11[owner] * dy * dy
+        near = np.flatnonzero(form - 8.0 * _EPS * size <= rho2[owner])
+    owner = np.concatenate([np.arange(n), owner[near]])
+    key = np.concatenate([number, np.concatenate([1 + lk, 1 + _NC + vm])[near]])
+    cx = np.concatenate([x[rows_t, 0], cx[near]])
+    cy = np.concatenate([x[rows_t, 1], cy[near]])
+    order = np.argsort(owner * (2 + _NC + len(_PAIRS)) + key)           # by side, then candidate number
+    owner, cx, cy = owner[order], cx[order], cy[order]
+    rows = rows_t[owner]
+    # Only candidates costing no more than the point found can be taken; the rest need no feasibility test.
+    cost = _power_at(side, rows, cx, cy)
+    with np.errstate(invalid="ignore"):
+        keep = np.flatnonzero(cost <= _power_at(side, rows_t, x[rows_t, 0], x[rows_t, 1])[owner])
+    owner, rows, cx, cy, cost = owner[keep], rows[keep], cx[keep], cy[keep], cost[keep]
+    ok = _meets_rows(ax, ay, bound, rows, cx, cy)
+    pick = _least_per_side(n, owner[ok], cost[ok])
+    got = pick >= 0
+    sel = np.flatnonzero(ok)[pick[got]]
+    x[rows_t[got], 0], x[rows_t[got], 1] = cx[sel], cy[sel]
 
 
 # ---------------------------------------------------------------------------------------------------- public
@@ -901,7 +1234,7 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
     produced = np.zeros(bsize, dtype=bool)
     active = np.zeros((bsize, _NC), dtype=bool)
     conflicting = np.zeros((bsize, _NC), dtype=bool)
-    chunk = _POWER_CHUNK if objective == "power" else _CHUNK
+    chunk = _CHUNK if objective == "traction" else _POWER_CHUNK
     for start in range(0, bsize, chunk):
         sl = slice(start, min(start + chunk, bsize))
         blk = _Side(matrix[sl], offset[sl], mu_f[sl], tau_lim[sl], w_t[sl], tol[sl])

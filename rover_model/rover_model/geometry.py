@@ -300,8 +300,9 @@ class RoverGeometry:
         out[f"{p}mass.wheel_mass_kg"] = m.wheel_mass_kg
         out[f"{p}mass.rocker_mass_kg"] = m.rocker_mass_kg
         out[f"{p}mass.bogie_mass_kg"] = m.bogie_mass_kg
-        out[f"{p}mass.sample_masses_kg"] = [s.mass_kg for s in m.samples]
-        out[f"{p}mass.sample_positions_m"] = [c for s in m.samples for c in s.position_m]
+        if m.samples:  # ROS 2 parameter files cannot hold empty arrays (no element type)
+            out[f"{p}mass.sample_masses_kg"] = [s.mass_kg for s in m.samples]
+            out[f"{p}mass.sample_positions_m"] = [c for s in m.samples for c in s.position_m]
         arm = m.manipulator
         out[f"{p}mass.manipulator.enabled"] = arm is not None
         if arm is not None:
@@ -344,8 +345,8 @@ class RoverGeometry:
                 kwargs[key] = value
         return cls(mass=mass, name=str(get("name", "custom")), **kwargs)
 
-    def save_yaml(self, path, node_name: str = "/**") -> None:
-        """Write a ROS 2 parameter file (``node: ros__parameters: geometry: ...``)."""
+    def save_yaml(self, path, node_name: str = "/**", header: str | None = None) -> None:
+        """Write a ROS 2 parameter file (``node: ros__parameters: geometry: ...``), with an optional comment header."""
         import yaml
 
         nested: dict = {}
@@ -355,7 +356,10 @@ class RoverGeometry:
             for part in parents:
                 cursor = cursor.setdefault(part, {})
             cursor[leaf] = value
-        Path(path).write_text(yaml.safe_dump({node_name: {"ros__parameters": nested}}, sort_keys=False))
+        text = yaml.safe_dump({node_name: {"ros__parameters": nested}}, sort_keys=False)
+        if header:
+            text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + text
+        Path(path).write_text(text)
 
     @classmethod
     def load_yaml(cls, path, node_name: str | None = None) -> "RoverGeometry":

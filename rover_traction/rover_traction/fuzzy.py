@@ -145,8 +145,9 @@ from rover_traction.controller import (
     ControllerError,
     TractionController,
     WheelMeasurements,
-    as_wheel_vector,
-    check_period_s,
+    as_parameter,
+    format_parameter,
+    parameter_shape,
 )
 
 __all__ = [
@@ -246,39 +247,44 @@ THESIS_RULES: tuple[FuzzyRule, ...] = _thesis_rules()
 class FuzzyParams:
     """Parameters of the fuzzy traction controller.
 
+    Each field is a number, the same for every wheel, or, for a batch of
+    rovers, an array of shape ``(..., 1)`` (one value per rover) or
+    ``(..., 6)`` (one per wheel); see :func:`~rover_traction.controller.make_controller`.
+
     Parameters
     ----------
-    tau_0_nm : float
+    tau_0_nm : float or numpy.ndarray
         CPDF spacing ``tau_0``, N m (> 0, at most ``max_torque_nm``): the
         torque change per control step of a fully fired PS rule.
-    omega_0_rad_s : float
+    omega_0_rad_s : float or numpy.ndarray
         MPDF spacing ``omega_0``, rad/s (> 0): the speed error at which a
         wheel is fully "too fast"; at ``2 omega_0`` it is fully "slipping".
-    max_torque_nm : float
+    max_torque_nm : float or numpy.ndarray
         Saturation of every wheel torque, N m (> 0); default the FSRL
         motors' 100 oz-in.
 
     Raises
     ------
     ControllerError
-        If a value is non-finite or out of range.
+        If a value is non-finite or out of range, or the array fields do not
+        broadcast together.
     """
 
-    tau_0_nm: float = 0.01
-    omega_0_rad_s: float = 0.1
-    max_torque_nm: float = 100.0 * OZ_IN_TO_NM
+    tau_0_nm: float | np.ndarray = 0.01
+    omega_0_rad_s: float | np.ndarray = 0.1
+    max_torque_nm: float | np.ndarray = 100.0 * OZ_IN_TO_NM
 
     def __post_init__(self) -> None:
         for name in ("tau_0_nm", "omega_0_rad_s", "max_torque_nm"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise ControllerError(f"FuzzyParams.{name} must be a real number, got {value!r}")
-            if not (math.isfinite(value) and value > 0.0):
-                raise ControllerError(f"FuzzyParams.{name} must be finite and > 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if self.tau_0_nm > self.max_torque_nm:
+            value = as_parameter(getattr(self, name), f"FuzzyParams.{name}")
+            if not np.all(np.greater(value, 0.0)):
+                raise ControllerError(f"FuzzyParams.{name} must be finite and > 0, got {format_parameter(value)}")
+            object.__setattr__(self, name, value)
+        parameter_shape(self)  # the array fields must broadcast together
+        if np.any(np.greater(self.tau_0_nm, self.max_torque_nm)):
             raise ControllerError(
-                f"FuzzyParams.tau_0_nm ({self.tau_0_nm!r}) must not exceed max_torque_nm ({self.max_torque_nm!r})"
+                f"FuzzyParams.tau_0_nm ({format_parameter(self.tau_0_nm)}) must not exceed "
+                f"max_torque_nm ({format_parameter(self.max_torque_nm)})"
             )
 
 
@@ -325,33 +331,85 @@ def measurement_memberships(normalised_error: ArrayLike) -> np.ndarray:
     x = np.asarray(normalised_error, dtype=float)
     if not np.all(np.isfinite(x)):
         raise ControllerError("normalised speed errors must be finite")
-    return np.stack(
-        [
-            np.clip(-1.0 - x, 0.0, 1.0),
-            np.maximum(0.0, 1.0 - np.abs(x + 1.0)),
-            np.maximum(0.0, 1.0 - np.abs(x)),
-            np.maximum(0.0, 1.0 - np.abs(x - 1.0)),
-            np.clip(x - 1.0, 0.0, 1.0),
-        ],
-        axis=-1,
-    )
+    return _memberships(x)
+
+
+# Peaks of the triangular MPDFs SL, ZR, FA, units of omega_0.
+_TRIANGLE_PEAKS = np.array([-1.0, 0.0, 1.0])
+
+
+def _memberships(x: np.ndarray) -> np.ndarray:
+    """:func:`measurement_memberships` without the checks; ``x`` a finite float array.
+
+    ``np.minimum(np.maximum(...))`` rather than ``np.clip``, which costs more on small arrays.
+    """
+    memberships = np.empty(x.shape + (len(MEASUREMENT_SET_NAMES),))
+    offsets = np.subtract(x[..., None], _TRIANGLE_PEAKS)  # x + 1, x, x - 1
+    np.maximum(0.0, 1.0 - np.abs(offsets), out=memberships[..., 1:4])
+    np.minimum(np.maximum(-1.0 - x, 0.0), 1.0, out=memberships[..., 0])
+    np.minimum(np.maximum(offsets[..., 2], 0.0), 1.0, out=memberships[..., 4])
+    return memberships
+
+
+@dataclass(frozen=True)
+class _RuleIndex:
+    """A rule set compiled to flat index arrays over one side of the rover.
+
+    ``conditions[c * R + r]`` is condition ``c`` of rule ``r`` (of ``R``) as
+    an index ``wheel * 5 + state`` into a side's flattened (3, 5)
+    memberships; rules with fewer conditions repeat one.
+    ``sources[j * 21 + wheel * 7 + command]`` is the ``j``-th rule that
+    commands that CPDF of that wheel, padded with ``R``, the index of an
+    extra strength that is always 0 (so a set that no rule commands has
+    height 0; strengths are >= 0, so the padding never changes a maximum).
+    """
+
+    rule_count: int
+    condition_count: int
+    conditions: np.ndarray
+    sources_per_set: int
+    sources: np.ndarray
 
 
 @functools.lru_cache(maxsize=8)
-def _compiled(rules: tuple[FuzzyRule, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Index arrays of a rule set: condition wheels, condition states, command masks."""
+def _compiled(rules: tuple[FuzzyRule, ...]) -> _RuleIndex:
+    """Compile a rule set (cached)."""
+    state_count, command_count = len(MEASUREMENT_SET_NAMES), len(COMMAND_SET_NAMES)
     width = max(len(rule.conditions) for rule in rules)
-    wheels = np.zeros((len(rules), width), dtype=int)
-    states = np.zeros((len(rules), width), dtype=int)
-    masks = np.zeros((len(rules), len(SIDE_WHEEL_NAMES), len(COMMAND_SET_NAMES)))
+    conditions = np.zeros((width, len(rules)), dtype=np.intp)
+    commanding: list[list[int]] = [[] for _ in range(len(SIDE_WHEEL_NAMES) * command_count)]
     for r, rule in enumerate(rules):
         padded = rule.conditions + (rule.conditions[0],) * (width - len(rule.conditions))
         for c, (wheel, state) in enumerate(padded):
-            wheels[r, c] = SIDE_WHEEL_NAMES.index(wheel)
-            states[r, c] = MEASUREMENT_SET_NAMES.index(state)
+            conditions[c, r] = SIDE_WHEEL_NAMES.index(wheel) * state_count + MEASUREMENT_SET_NAMES.index(state)
         for wheel, command in rule.commands:
-            masks[r, SIDE_WHEEL_NAMES.index(wheel), COMMAND_SET_NAMES.index(command)] = 1.0
-    return wheels, states, masks
+            commanding[SIDE_WHEEL_NAMES.index(wheel) * command_count + COMMAND_SET_NAMES.index(command)].append(r)
+    depth = max(len(rule_indices) for rule_indices in commanding)
+    sources = np.full((depth, len(commanding)), len(rules), dtype=np.intp)
+    for k, rule_indices in enumerate(commanding):
+        sources[: len(rule_indices), k] = rule_indices
+    conditions, sources = conditions.ravel(), sources.ravel()
+    conditions.setflags(write=False)
+    sources.setflags(write=False)
+    return _RuleIndex(len(rules), width, conditions, depth, sources)
+
+
+def _side_heights(memberships: np.ndarray, index: _RuleIndex) -> np.ndarray:
+    """CPDF heights, shape (..., 3 * 7), from one side's flattened memberships, shape (..., 3 * 5).
+
+    The work is done on the transpose, one row per membership, rule or set
+    and one column per side of a rover, so that every gather and every
+    min/max runs along contiguous rows whatever the batch size.
+    """
+    batch = memberships.shape[:-1]
+    columns = memberships.reshape(-1, memberships.shape[-1]).T
+    n = columns.shape[1]
+    conditions = columns.take(index.conditions, axis=0).reshape(index.condition_count, index.rule_count, n)
+    strengths = np.zeros((index.rule_count + 1, n))  # the last row stays 0
+    np.minimum.reduce(conditions, axis=0, out=strengths[: index.rule_count])
+    set_count = index.sources.size // index.sources_per_set
+    candidates = strengths.take(index.sources, axis=0).reshape(index.sources_per_set, set_count, n)
+    return np.maximum.reduce(candidates, axis=0).T.reshape(batch + (set_count,))
 
 
 def command_heights(memberships: ArrayLike, rules: tuple[FuzzyRule, ...] = THESIS_RULES) -> np.ndarray:
@@ -373,11 +431,15 @@ def command_heights(memberships: ArrayLike, rules: tuple[FuzzyRule, ...] = THESI
     m = np.asarray(memberships, dtype=float)
     if m.shape[-2:] != (len(SIDE_WHEEL_NAMES), len(MEASUREMENT_SET_NAMES)):
         raise ControllerError(f"memberships must have shape (..., 3, 5), got {m.shape}")
+    _check_rules(rules)
+    batch = m.shape[:-2]
+    flat = m.reshape(batch + (len(SIDE_WHEEL_NAMES) * len(MEASUREMENT_SET_NAMES),))
+    return _side_heights(flat, _compiled(rules)).reshape(batch + (len(SIDE_WHEEL_NAMES), len(COMMAND_SET_NAMES)))
+
+
+def _check_rules(rules: tuple[FuzzyRule, ...]) -> None:
     if not isinstance(rules, tuple) or not rules or not all(isinstance(rule, FuzzyRule) for rule in rules):
         raise ControllerError("rules must be a non-empty tuple of FuzzyRule")
-    wheels, states, masks = _compiled(rules)
-    strengths = np.min(m[..., wheels, states], axis=-1)
-    return np.max(strengths[..., :, None, None] * masks, axis=-3)
 
 
 def centroid_of_clipped_triangles(heights: ArrayLike, spacing: float = 1.0) -> np.ndarray:
@@ -413,16 +475,36 @@ def centroid_of_clipped_triangles(heights: ArrayLike, spacing: float = 1.0) -> n
         raise ControllerError("heights must be finite and within [0, 1]")
     if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0.0):
         raise ControllerError(f"spacing must be a finite number > 0, got {spacing!r}")
-    n = v.shape[-1]
-    centres = (np.arange(n) - (n - 1) / 2.0) * spacing
+    return _centroid(v, float(spacing))
+
+
+def _centroid(v: np.ndarray, spacing: float | np.ndarray) -> np.ndarray:
+    """:func:`centroid_of_clipped_triangles` without the checks.
+
+    ``spacing`` is a number or an array with a last axis of length 1 (one
+    spacing per centroid) that broadcasts against ``v``.
+    """
+    if isinstance(spacing, float):
+        centres, midpoints = _centres(v.shape[-1], spacing)
+    else:
+        centres = (np.arange(v.shape[-1]) - (v.shape[-1] - 1) / 2.0) * spacing
+        midpoints = 0.5 * (centres[..., :-1] + centres[..., 1:])
     areas = spacing * v * (2.0 - v)
     overlap = np.minimum(np.minimum(v[..., :-1], v[..., 1:]), 0.5)
     overlap_areas = spacing * overlap * (1.0 - overlap)
+    area = np.add.reduce(areas, axis=-1) - np.add.reduce(overlap_areas, axis=-1)
+    moment = np.add.reduce(centres * areas, axis=-1) - np.add.reduce(midpoints * overlap_areas, axis=-1)
+    return np.divide(moment, area, out=np.zeros(area.shape), where=area > 0.0)
+
+
+@functools.lru_cache(maxsize=32)
+def _centres(n: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Peaks of ``n`` triangles ``spacing`` apart, centred on 0, and the midpoints between neighbours."""
+    centres = (np.arange(n) - (n - 1) / 2.0) * spacing
     midpoints = 0.5 * (centres[:-1] + centres[1:])
-    area = np.sum(areas, axis=-1) - np.sum(overlap_areas, axis=-1)
-    moment = np.sum(centres * areas, axis=-1) - np.sum(midpoints * overlap_areas, axis=-1)
-    empty = area <= 0.0
-    return np.where(empty, 0.0, moment / np.where(empty, 1.0, area))
+    centres.setflags(write=False)
+    midpoints.setflags(write=False)
+    return centres, midpoints
 
 
 def infer_torque_changes(
@@ -441,7 +523,8 @@ def infer_torque_changes(
     desired_speeds_rad_s : array_like, broadcastable to shape (..., 6)
         Desired wheel speeds, rad/s.
     params : FuzzyParams
-        Spacings ``tau_0`` and ``omega_0``.
+        Spacings ``tau_0`` and ``omega_0``; array fields broadcast against
+        the wheel arrays.
     rules : tuple of FuzzyRule
         Rule set applied to each side, default :data:`THESIS_RULES`.
 
@@ -452,6 +535,7 @@ def infer_torque_changes(
     """
     if not isinstance(params, FuzzyParams):
         raise ControllerError(f"params must be a FuzzyParams, got {type(params).__name__}")
+    _check_rules(rules)
     measured = np.asarray(wheel_speeds_rad_s, dtype=float)
     desired = np.asarray(desired_speeds_rad_s, dtype=float)
     try:
@@ -464,22 +548,32 @@ def infer_torque_changes(
         raise ControllerError(f"wheel speeds must have shape (..., {WHEEL_COUNT}), got {measured.shape}")
     if not (np.all(np.isfinite(measured)) and np.all(np.isfinite(desired))):
         raise ControllerError("wheel and desired speeds must be finite")
+    return _infer(measured, desired, params, _compiled(rules))
+
+
+def _infer(measured: np.ndarray, desired: np.ndarray, params: FuzzyParams, index: _RuleIndex) -> FuzzyInference:
+    """:func:`infer_torque_changes` on checked finite float arrays of shape (..., 6)."""
     errors = (measured - desired) / params.omega_0_rad_s
-    memberships = measurement_memberships(errors)
+    memberships = _memberships(errors)
     batch = errors.shape[:-1]
-    per_side = memberships.reshape(batch + (2, 3, len(MEASUREMENT_SET_NAMES)))
-    heights = command_heights(per_side, rules).reshape(batch + (WHEEL_COUNT, len(COMMAND_SET_NAMES)))
-    changes = centroid_of_clipped_triangles(heights, params.tau_0_nm)
+    per_side = memberships.reshape(batch + (2, len(SIDE_WHEEL_NAMES) * len(MEASUREMENT_SET_NAMES)))
+    heights = _side_heights(per_side, index).reshape(batch + (WHEEL_COUNT, len(COMMAND_SET_NAMES)))
+    spacing = params.tau_0_nm
+    if isinstance(spacing, np.ndarray):
+        spacing = spacing[..., None]  # one spacing for each wheel's seven CPDFs
     return FuzzyInference(
         normalised_errors=errors,
         memberships=memberships,
         command_heights=heights,
-        torque_changes_nm=changes,
+        torque_changes_nm=_centroid(heights, spacing),
     )
 
 
 class FuzzyTractionController(TractionController):
     """Fuzzy logic traction controller (integral action on the wheel torques).
+
+    Works on one rover (arrays of shape (6,)) or a batch in lockstep
+    (``(..., 6)``); see :mod:`rover_traction.controller`.
 
     Parameters
     ----------
@@ -488,7 +582,7 @@ class FuzzyTractionController(TractionController):
 
     Attributes
     ----------
-    torques_nm : numpy.ndarray, shape (6,)
+    torques_nm : numpy.ndarray, shape (..., 6)
         Last commanded torques, N m; the next step adds to them.
     last_inference : FuzzyInference or None
         Inference of the last step, for diagnostics.
@@ -504,21 +598,29 @@ class FuzzyTractionController(TractionController):
         super().__init__()
         self.params = params
         self.last_inference: FuzzyInference | None = None
+        self._rules = _compiled(THESIS_RULES)
 
     def reset(self, initial_torques_nm: ArrayLike) -> None:
-        """Continue from ``initial_torques_nm`` (clipped to ``+-max_torque_nm``): next output = initial + delta."""
+        """Continue from ``initial_torques_nm`` (clipped to ``+-max_torque_nm``): next output = initial + delta.
+
+        The torques, shape (6,) or (..., 6), set the batch shape.
+        """
         limit = self.params.max_torque_nm
-        self.torques_nm = np.clip(as_wheel_vector(initial_torques_nm, "initial_torques_nm"), -limit, limit)
+        self.torques_nm = np.clip(self._validated_reset(initial_torques_nm), -limit, limit)
         self.last_inference = None
 
     def step(self, measurements: WheelMeasurements, dt_s: float) -> np.ndarray:
-        """Add one fuzzy torque change per wheel and saturate; ``dt_s`` is checked, not used."""
-        self._check_measurements(measurements)
-        check_period_s(dt_s)
-        inference = infer_torque_changes(
-            measurements.wheel_speeds_rad_s, measurements.desired_speeds_rad_s, self.params
+        """Add one fuzzy torque change per wheel and saturate; ``dt_s`` is checked, not used.
+
+        Returns the torques, N m, with the shape of the measurements' wheel arrays.
+        """
+        _, fresh = self._start_step(measurements, dt_s)
+        if fresh:
+            self.torques_nm = np.zeros(measurements.wheel_speeds_rad_s.shape)
+        inference = _infer(
+            measurements.wheel_speeds_rad_s, measurements.desired_speeds_rad_s, self.params, self._rules
         )
         limit = self.params.max_torque_nm
-        self.torques_nm = np.clip(self.torques_nm + inference.torque_changes_nm, -limit, limit)
+        self.torques_nm = np.minimum(np.maximum(self.torques_nm + inference.torque_changes_nm, -limit), limit)
         self.last_inference = inference
         return self.torques_nm.copy()

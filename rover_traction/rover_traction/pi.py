@@ -39,7 +39,6 @@ speed), not published values.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -52,8 +51,9 @@ from rover_traction.controller import (
     ControllerError,
     TractionController,
     WheelMeasurements,
-    as_wheel_vector,
-    check_period_s,
+    as_parameter,
+    format_parameter,
+    parameter_shape,
 )
 
 __all__ = ["ANTI_WINDUP_MODES", "PIParams", "PIController"]
@@ -64,77 +64,84 @@ ANTI_WINDUP_MODES: tuple[str, ...] = ("conditional", "back_calculation", "none")
 
 @dataclass(frozen=True)
 class PIParams:
-    """Gains and limits of the wheel speed PI controller (the same for all six wheels).
+    """Gains and limits of the wheel speed PI controller.
+
+    Each numeric field is a number, the same for every wheel, or, for a
+    batch of rovers, an array of shape ``(..., 1)`` (one value per rover) or
+    ``(..., 6)`` (one per wheel); see :func:`~rover_traction.controller.make_controller`.
 
     Parameters
     ----------
-    kp_nm_s_per_rad : float
+    kp_nm_s_per_rad : float or numpy.ndarray
         Proportional gain ``Kp``, N m per rad/s (>= 0).
-    ki_nm_per_rad : float
+    ki_nm_per_rad : float or numpy.ndarray
         Integral gain ``Ki``, N m per rad of accumulated speed error (>= 0).
-        ``Kp`` and ``Ki`` may not both be 0.
-    max_torque_nm : float
+        ``Kp`` and ``Ki`` may not both be 0 (on any wheel).
+    max_torque_nm : float or numpy.ndarray
         Saturation ``tau_max`` of every wheel torque, N m (> 0); default the
         FSRL motors' 100 oz-in.
     anti_windup : str
-        One of :data:`ANTI_WINDUP_MODES`.
-    tracking_time_s : float or None
+        One of :data:`ANTI_WINDUP_MODES`, shared by every wheel and rover.
+    tracking_time_s : float, numpy.ndarray or None
         Tracking time ``T_t`` of back-calculation, s (> 0); None means
-        ``Kp / Ki`` (and 1 s if ``Kp`` is 0).  Ignored by the other modes.
+        ``Kp / Ki`` (and 1 s where ``Kp`` or ``Ki`` is 0).  Ignored by the
+        other modes.
 
     Raises
     ------
     ControllerError
-        If a value is non-finite or out of range.
+        If a value is non-finite or out of range, or the array fields do not
+        broadcast together.
     """
 
-    kp_nm_s_per_rad: float = 0.5
-    ki_nm_per_rad: float = 1.0
-    max_torque_nm: float = 100.0 * OZ_IN_TO_NM
+    kp_nm_s_per_rad: float | np.ndarray = 0.5
+    ki_nm_per_rad: float | np.ndarray = 1.0
+    max_torque_nm: float | np.ndarray = 100.0 * OZ_IN_TO_NM
     anti_windup: str = "conditional"
-    tracking_time_s: float | None = None
+    tracking_time_s: float | np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ("kp_nm_s_per_rad", "ki_nm_per_rad", "max_torque_nm"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise ControllerError(f"PIParams.{name} must be a real number, got {value!r}")
-            if not math.isfinite(value):
-                raise ControllerError(f"PIParams.{name} must be finite, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if self.kp_nm_s_per_rad < 0.0 or self.ki_nm_per_rad < 0.0:
-            raise ControllerError(
-                f"PI gains must be >= 0, got Kp={self.kp_nm_s_per_rad!r}, Ki={self.ki_nm_per_rad!r}"
-            )
-        if self.kp_nm_s_per_rad == 0.0 and self.ki_nm_per_rad == 0.0:
+            object.__setattr__(self, name, as_parameter(getattr(self, name), f"PIParams.{name}"))
+        if self.tracking_time_s is not None:
+            object.__setattr__(self, "tracking_time_s", as_parameter(self.tracking_time_s, "PIParams.tracking_time_s"))
+        parameter_shape(self)  # the array fields must broadcast together
+        kp, ki = self.kp_nm_s_per_rad, self.ki_nm_per_rad
+        if np.any(np.less(kp, 0.0)) or np.any(np.less(ki, 0.0)):
+            raise ControllerError(f"PI gains must be >= 0, got Kp={format_parameter(kp)}, Ki={format_parameter(ki)}")
+        if np.any(np.equal(kp, 0.0) & np.equal(ki, 0.0)):
             raise ControllerError("PI gains Kp and Ki cannot both be 0")
-        if self.max_torque_nm <= 0.0:
-            raise ControllerError(f"PIParams.max_torque_nm must be > 0, got {self.max_torque_nm!r}")
+        if np.any(np.less_equal(self.max_torque_nm, 0.0)):
+            raise ControllerError(f"PIParams.max_torque_nm must be > 0, got {format_parameter(self.max_torque_nm)}")
         if self.anti_windup not in ANTI_WINDUP_MODES:
             raise ControllerError(
                 f"PIParams.anti_windup must be one of {', '.join(map(repr, ANTI_WINDUP_MODES))}, "
                 f"got {self.anti_windup!r}"
             )
-        if self.tracking_time_s is not None:
-            value = self.tracking_time_s
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise ControllerError(f"PIParams.tracking_time_s must be a number of seconds or None, got {value!r}")
-            if not (math.isfinite(value) and value > 0.0):
-                raise ControllerError(f"PIParams.tracking_time_s must be finite and > 0 s, got {value!r}")
-            object.__setattr__(self, "tracking_time_s", float(value))
+        if self.tracking_time_s is not None and np.any(np.less_equal(self.tracking_time_s, 0.0)):
+            raise ControllerError(
+                f"PIParams.tracking_time_s must be > 0 s or None, got {format_parameter(self.tracking_time_s)}"
+            )
 
     @property
-    def effective_tracking_time_s(self) -> float:
-        """Tracking time used by back-calculation, s."""
+    def effective_tracking_time_s(self) -> float | np.ndarray:
+        """Tracking time used by back-calculation, s (an array if a gain or ``tracking_time_s`` is one)."""
         if self.tracking_time_s is not None:
             return self.tracking_time_s
-        if self.ki_nm_per_rad == 0.0:
-            return 1.0
-        return self.kp_nm_s_per_rad / self.ki_nm_per_rad if self.kp_nm_s_per_rad > 0.0 else 1.0
+        kp, ki = self.kp_nm_s_per_rad, self.ki_nm_per_rad
+        if isinstance(kp, float) and isinstance(ki, float):
+            if ki == 0.0:
+                return 1.0
+            return kp / ki if kp > 0.0 else 1.0
+        defined = np.greater(kp, 0.0) & np.greater(ki, 0.0)
+        return np.where(defined, np.divide(kp, np.where(defined, ki, 1.0)), 1.0)
 
 
 class PIController(TractionController):
     """Per-wheel PI speed controller with saturation, anti-windup and bumpless reset.
+
+    Works on one rover (arrays of shape (6,)) or a batch in lockstep
+    (``(..., 6)``); see :mod:`rover_traction.controller`.
 
     Parameters
     ----------
@@ -143,9 +150,9 @@ class PIController(TractionController):
 
     Attributes
     ----------
-    integral_nm : numpy.ndarray, shape (6,)
+    integral_nm : numpy.ndarray, shape (..., 6)
         Integral term ``I`` per wheel, N m.
-    torques_nm : numpy.ndarray, shape (6,)
+    torques_nm : numpy.ndarray, shape (..., 6)
         Last commanded torques, N m.
     """
 
@@ -164,18 +171,22 @@ class PIController(TractionController):
     def reset(self, initial_torques_nm: ArrayLike) -> None:
         """Make the next output equal ``initial_torques_nm`` (clipped to ``+-max_torque_nm``).
 
-        The integral is set on that next step, from its error, to
-        ``initial - Kp e``.
+        The torques, shape (6,) or (..., 6), set the batch shape.  The
+        integral is set on that next step, from its error, to ``initial - Kp e``.
         """
         limit = self.params.max_torque_nm
-        initial = np.clip(as_wheel_vector(initial_torques_nm, "initial_torques_nm"), -limit, limit)
+        initial = np.clip(self._validated_reset(initial_torques_nm), -limit, limit)
         self._pending_torques_nm = initial
         self.torques_nm = initial.copy()
 
     def step(self, measurements: WheelMeasurements, dt_s: float) -> np.ndarray:
-        """Advance one period; see the module notes for the discretisation."""
-        self._check_measurements(measurements)
-        dt = check_period_s(dt_s)
+        """Advance one period; see the module notes for the discretisation.
+
+        Returns the torques, N m, with the shape of the measurements' wheel arrays.
+        """
+        dt, fresh = self._start_step(measurements, dt_s)
+        if fresh:
+            self.integral_nm = np.zeros(measurements.wheel_speeds_rad_s.shape)
         p = self.params
         limit = p.max_torque_nm
         error = measurements.desired_speeds_rad_s - measurements.wheel_speeds_rad_s
@@ -188,15 +199,16 @@ class PIController(TractionController):
             return output.copy()
         candidate = self.integral_nm + p.ki_nm_per_rad * error * dt
         unsaturated = proportional + candidate
-        output = np.clip(unsaturated, -limit, limit)
+        # np.minimum(np.maximum(...)) is np.clip (finite values, non-zero limits) at lower cost on small arrays.
+        output = np.minimum(np.maximum(unsaturated, -limit), limit)
         if p.anti_windup == "none":
             self.integral_nm = candidate
         elif p.anti_windup == "conditional":
             winding = ((unsaturated > limit) & (error > 0.0)) | ((unsaturated < -limit) & (error < 0.0))
             self.integral_nm = np.where(winding, self.integral_nm, candidate)
-            output = np.clip(proportional + self.integral_nm, -limit, limit)
+            output = np.minimum(np.maximum(proportional + self.integral_nm, -limit), limit)
         else:
-            gain = min(dt / p.effective_tracking_time_s, 1.0)
+            gain = np.minimum(dt / p.effective_tracking_time_s, 1.0)
             self.integral_nm = candidate + gain * (output - unsaturated)
         self.torques_nm = output
         return output.copy()

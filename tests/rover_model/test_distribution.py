@@ -7,6 +7,7 @@ nothing with the (T1, T2) parametrisation under test.
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -193,6 +194,235 @@ def test_conflicting_constraints_are_minimal_infeasible_subsets(oracle_cases):
     assert set(sizes) >= {2, 3}
 
 
+# ---------------------------------------------------------------------------------------------------- staged search
+# The power optimum and the conflicting sets are found in stages (unconstrained minimiser, line minimisers of
+# violated rows, Farkas certificates via a linear program, vertices with non-negative multipliers). Oracles:
+# the enumeration of every candidate (``_power_optimum``) and of every certificate (below, written out on the
+# stacked normals), on random sides and on sides made degenerate on purpose.
+def internal_sides(side, fx, fz, my, mu, tau, weights=None, rtol=1e-9):
+    """The constraint rows of the problems as ``torque_distribution`` builds them (tolerance ``rtol |Fz|``)."""
+    from rover_model.distribution import _Side
+    from rover_model.planar import affine_solution
+    aff = affine_solution(side, fx, fz, my, raise_on_singular=False)
+    r = side.wheel_radius_m
+    w = (np.ones_like(tau) if weights is None else weights) * r[:, None] ** 2
+    return _Side(aff.matrix, aff.offset, mu, tau / r[:, None], w, rtol * np.abs(fz))
+
+
+def forces_at(s, x):
+    """Traction and normal forces (n, 3) of the internal sides ``s`` at ``x = (T1, T2)`` (n, 2)."""
+    t, n = s.forces(x[:, None, :])
+    return t[:, 0], n[:, 0]
+
+
+def enumerated_conflicts(s):
+    """Least certificates of every singleton, opposite pair and spanning triple, and the set reported."""
+    a, c, line, tol = s.a, s.c, s.line, s.tol
+    pairs = np.array(list(itertools.combinations(range(15), 2)))
+    triples = np.array(list(itertools.combinations(range(15), 3)))
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    v1 = np.where(line, np.inf, c)
+    aj, ak = a[:, pairs[:, 0]], a[:, pairs[:, 1]]
+    opposite = (np.abs(cross(aj, ak)) <= 1e-12) & (np.sum(aj * ak, axis=-1) < 0.0)
+    v2 = np.where(opposite, 0.5 * (c[:, pairs[:, 0]] + c[:, pairs[:, 1]]), np.inf)
+    t0, t1, t2 = triples.T
+    lam = np.stack([cross(a[:, t1], a[:, t2]), cross(a[:, t2], a[:, t0]), cross(a[:, t0], a[:, t1])], axis=-1)
+    lam = np.where(np.sum(lam, axis=-1, keepdims=True) < 0.0, -lam, lam)
+    spans = np.all(lam > 1e-12, axis=-1)
+    value = np.sum(lam * np.stack([c[:, t0], c[:, t1], c[:, t2]], axis=-1), axis=-1) / np.where(
+        spans, np.sum(lam, axis=-1), 1.0)
+    v3 = np.where(spans, value, np.inf)
+    out = np.zeros((s.b, 15), dtype=bool)
+    for k in range(s.b):
+        best = [(v.min(), sets[np.argmin(v)]) for v, sets in
+                ((v1[k], np.arange(15)[:, None]), (v2[k], pairs), (v3[k], triples))]
+        below = [m < -tol[k] for m, _ in best]
+        size = below.index(True) if any(below) else int(np.argmin([m for m, _ in best]))
+        out[k, best[size][1]] = True
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def push_limits(seed, n):
+    """Factors of the push ``Fx`` of ``random_problems(seed, n)`` bracketing the feasibility limit (bisection
+    between 0 and 4, to 4 * 2^-48)."""
+    from rover_model.distribution import _power_optimum_fast
+    side, fx, fz, my, mu, tau = random_problems(seed, n)
+    lo, hi = np.zeros(n), np.full(n, 4.0)
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        ok = _power_optimum_fast(internal_sides(side, fx * mid, fz, my, mu, tau), conflicts=True)[1]
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    return lo, hi
+
+
+def degenerate_problems(kind, seed, n):
+    """Random problems made degenerate: ``kind`` names the construction (see the cases below)."""
+    from rover_model.distribution import _power_optimum, _quadratic_form, _unconstrained
+    side, fx, fz, my, mu, tau = random_problems(seed, n)
+    rng = np.random.default_rng(seed + 100)
+    rows = np.arange(n)
+    weights, rtol = None, 1e-9
+    s = internal_sides(side, fx, fz, my, mu, tau)
+    if kind in ("unconstrained on a friction line", "unconstrained on a saturation line"):
+        # The unconstrained minimiser exactly on a constraint line of a random wheel.
+        t, nrm = forces_at(s, _unconstrained(*_quadratic_form(s)))
+        i = rng.integers(0, 3, n)
+        ti, ni = np.abs(t[rows, i]), nrm[rows, i]
+        if kind == "unconstrained on a friction line":
+            mu = mu.copy()
+            ok = (ni > 0.0) & (ti > 0.0)
+            mu[rows[ok], i[ok]] = ti[ok] / ni[ok]
+        else:
+            tau = tau.copy()
+            ok = ti > 0.0
+            tau[rows[ok], i[ok]] = ti[ok] * side.wheel_radius_m[ok]
+    elif kind == "zero multiplier":
+        # Where one constraint is active at the optimum, the friction line of another wheel through it.
+        x, found, _ = _power_optimum(s, s.a, s.c, s.line)
+        active = np.abs(_slack_at(s, x)) <= s.tol[:, None]
+        free = found & (active.sum(axis=1) == 1)
+        t, nrm = forces_at(s, x)
+        mu = mu.copy()
+        for i in range(3):
+            own = active[:, [2 * i, 2 * i + 1, 6 + 2 * i, 7 + 2 * i, 12 + i]].any(axis=1)     # wheel i's rows
+            pick = free & ~own & (nrm[:, i] > 0.0) & (t[:, i] != 0.0)
+            mu[pick, i] = np.abs(t[pick, i]) / nrm[pick, i]
+            free &= ~pick
+    elif kind.startswith("push at the limit"):
+        # The push on the body scaled to the feasibility limit, just inside or just outside.
+        lo, hi = push_limits(seed, n)
+        fx = fx * (lo if kind.endswith("inside") else hi)
+        rtol = 0.0 if kind.endswith("no tolerance, inside") else rtol
+    elif kind == "motor weights, wide tolerance":
+        weights, rtol = rng.uniform(0.2, 5.0, (n, 3)), 1e-6
+    return internal_sides(side, fx, fz, my, mu, tau, weights, rtol)
+
+
+def _slack_at(s, x):
+    """``a_k . x - c_k`` (n, 15): above the tolerance where row ``k`` is violated."""
+    return x[:, 0, None] * s.ax + x[:, 1, None] * s.ay - s.c
+
+
+STAGED_CASES = ["random", "unconstrained on a friction line", "unconstrained on a saturation line",
+                "zero multiplier", "push at the limit, inside", "push at the limit, outside",
+                "push at the limit, no tolerance, inside", "motor weights, wide tolerance"]
+
+
+def case_seed(kind):
+    return 30 if kind.startswith("push at the limit") else 11 + STAGED_CASES.index(kind)
+
+
+@pytest.mark.parametrize("kind", STAGED_CASES)
+def test_staged_power_search_equals_the_full_enumeration(kind):
+    from rover_model.distribution import _power_optimum, _power_optimum_fast
+    s = degenerate_problems(kind, case_seed(kind), 1000 if kind.startswith("push at the limit") else 2000)
+    x, found, conflicting = _power_optimum_fast(s, conflicts=True)
+    x_ref, found_ref, _ = _power_optimum(s, s.a, s.c, s.line)
+    assert np.array_equal(found, found_ref)
+    assert 0 < found.sum() < s.b or kind == "push at the limit, inside"
+    # The same candidate, to the last bit, and the same conflicting sets.
+    assert np.array_equal(x[found], x_ref[found])
+    missing = np.flatnonzero(~found)
+    assert np.array_equal(conflicting[missing], enumerated_conflicts(s.take(missing)))
+    assert not conflicting[found].any()
+    # The point is a least-cost candidate meeting every row within the tolerance.
+    assert np.all(_slack_at(s, x)[found] <= s.tol[found, None] * (1 + 1e-12) + 1e-12)
+
+
+def test_degenerate_cases_are_degenerate():
+    # The constructions above do put more rows through the optimum than define it.
+    from rover_model.distribution import _power_optimum, _quadratic_form, _unconstrained
+
+    def solve(kind):                    # "random": the problems that "zero multiplier" modifies
+        s = degenerate_problems(kind, case_seed("zero multiplier" if kind == "random" else kind), 2000)
+        x, found, _ = _power_optimum(s, s.a, s.c, s.line)
+        return s, x, found, ((np.abs(_slack_at(s, x)) <= s.tol[:, None]) & found[:, None]).sum(axis=1)
+
+    s, x, found, count = solve("unconstrained on a friction line")
+    unconstrained = np.all(x == _unconstrained(*_quadratic_form(s)), axis=1) & found
+    assert np.sum(unconstrained & (count >= 1)) >= 200
+    _, x0, found0, count0 = solve("random")
+    _, x1, found1, count1 = solve("zero multiplier")
+    assert np.sum(found0 & found1 & np.all(x0 == x1, axis=1) & (count1 == count0 + 1) & (count0 == 1)) >= 200
+    s = degenerate_problems("push at the limit, inside", case_seed("push at the limit, inside"), 1000)
+    x, found, _ = _power_optimum(s, s.a, s.c, s.line)
+    count = ((np.abs(_slack_at(s, x)) <= s.tol[:, None]) & found[:, None]).sum(axis=1)
+    assert np.mean(count[found] >= 2) > 0.6          # the rest never reach a limit below 4 times the push
+
+
+@pytest.mark.parametrize("path", ["vertex stage skipped", "linear program skipped", "no exact triple"])
+def test_fallbacks_of_the_staged_search_give_the_same_result(monkeypatch, path):
+    import rover_model.distribution as distribution
+    s = degenerate_problems("random", 4, 1500)
+    x_ref, found_ref, conf_ref = distribution._power_optimum_fast(s, conflicts=True)
+    if path == "vertex stage skipped":            # every vertex fails the multiplier test: full enumeration
+        monkeypatch.setattr(distribution, "_KKT_RTOL", -np.inf)
+    elif path == "linear program skipped":        # no LP point: certificates at y = 0, all triples enumerated
+        monkeypatch.setattr(distribution, "_LP_ITERATIONS", 0)
+    else:
+        real = distribution._exact_least_triples
+        monkeypatch.setattr(distribution, "_exact_least_triples",
+                            lambda side, cert: real(side, cert)[:2] + (np.zeros(side.b, dtype=bool),))
+    x, found, conf = distribution._power_optimum_fast(s, conflicts=True)
+    assert np.array_equal(found, found_ref) and 0 < found.sum() < s.b
+    assert np.array_equal(x[found], x_ref[found])
+    assert np.array_equal(conf, conf_ref)
+
+
+def test_least_triple_from_the_linear_program_is_exact_where_certified():
+    from rover_model.distribution import (_certificates, _exact_least_triples, _least_triples_full, _lp_optimum,
+                                          _power_optimum)
+    s = degenerate_problems("random", 6, 3000)
+    s = s.take(np.flatnonzero(~_power_optimum(s, s.a, s.c, s.line)[1]))             # the infeasible sides
+    cert = _certificates(s, _lp_optimum(s.ax, s.ay, s.c))
+    m3, best3, exact = _exact_least_triples(s, cert)
+    m3_ref, best3_ref, _ = _least_triples_full(s.ax, s.ay, s.c)
+    # Exact almost everywhere the triple matters (elsewhere a singleton or an opposite pair decides).
+    decided = (cert["m1"] < -s.tol) | (cert["m2"] < -s.tol)
+    assert s.b > 300 and exact.mean() > 0.8 and np.mean(exact | decided) > 0.99
+    assert np.array_equal(m3[exact], m3_ref[exact]) and np.array_equal(best3[exact], best3_ref[exact])
+    least = np.minimum(np.minimum(cert["m1"], cert["m2"]), m3_ref)
+    assert cert["proved"].mean() > 0.9 and np.all(least[cert["proved"]] < -s.tol[cert["proved"]])
+
+
+def test_public_results_equal_those_of_the_full_enumeration(monkeypatch):
+    import rover_model.distribution as distribution
+    side, fx, fz, my, mu, tau = random_problems(9, 1500)
+    kw = dict(mu=mu, tau_sat_nm=tau, power_weights_w_per_nm2=np.random.default_rng(9).uniform(0.5, 2.0, (1500, 3)))
+    fast = {obj: torque_distribution(side, fx, fz, my, objective=obj, **kw) for obj in ("power", "thesis")}
+
+    def enumeration(s, conflicts=False):
+        x, found, _ = distribution._power_optimum(s, s.a, s.c, s.line)
+        return x, found, enumerated_conflicts(s) & ~found[:, None]
+
+    monkeypatch.setattr(distribution, "_power_optimum_fast", enumeration)
+    for obj, res in fast.items():
+        ref = torque_distribution(side, fx, fz, my, objective=obj, **kw)
+        for name in ("feasible", "traction_forces_n", "normal_forces_n", "objective_value", "max_slip_ratio",
+                     "active_constraints", "conflicting_constraints"):
+            assert np.array_equal(getattr(res, name), getattr(ref, name), equal_nan=True), (obj, name)
+    assert 0.7 < fast["power"].feasible.mean() < 0.95
+
+
+def test_lp_point_maximises_the_least_slack():
+    # Oracle: HiGHS on max s subject to a_k . y + s <= c_k.
+    from rover_model.distribution import _lp_point
+    s = degenerate_problems("random", 5, 200)
+    cmax = np.max(np.abs(s.c), axis=1)
+    y, ok = _lp_point(s.ax, s.ay, s.c, cmax)
+    assert ok.all()
+    least = np.min(-_slack_at(s, y), axis=1)
+    for k in range(s.b):
+        res = linprog([0.0, 0.0, -1.0], A_ub=np.column_stack([s.ax[k], s.ay[k], np.ones(15)]), b_ub=s.c[k],
+                      bounds=[(None, None)] * 3, method="highs")
+        assert res.status == 0
+        assert_allclose(-least[k], res.fun, atol=1e-9 * cmax[k])
+
+
 # ---------------------------------------------------------------------------------------------------- cases
 def flat_side(angles=(0.0, 0.0, 0.0)):
     return PlanarSide(np.array([[-0.4, 0.0], [0.0, 0.0], [0.3, 0.0]]), np.array(angles), np.array([0.15, 0.15]),
@@ -357,8 +587,11 @@ def test_bench_distribution_reports_consistent_figures(repo_root):
     spec = importlib.util.spec_from_file_location("bench_distribution", repo_root / "bench" / "bench_distribution.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    out = bench.run(n_sides=400, seed=2, n_response=300, repeat=1)
-    assert out["sides"] == 400 and out["response_sides"] == 300
+    out = bench.run(n_sides=400, seed=2, n_response=300, repeat=1, target_sides=600)
+    assert out["sides"] == 400 and out["response_sides"] == 300 and out["target_sides"] == 600
+    assert 0.5 < out["target_feasible_fraction"] < 1.0
+    assert_allclose(out["power_target_ratio"],
+                    out["time_power_target_s"] * (bench.TARGET_SIDES / 600) / bench.TARGET_TIME_S, rtol=1e-12)
     assert 0.5 < out["feasible_fraction"] < 1.0
     assert out["thesis_never_better"]
     # Step 3 of the heuristic always finds a vertex of the polygon when there is one.

@@ -162,3 +162,11 @@ def test_manipulator_configuration_moves_the_center_of_mass():
         MassDistribution(body_mass_kg=-1.0)
     with pytest.raises(GeometryError):
         PointMass(math.inf, (0, 0, 0))
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_shipped_parameter_files_match_the_presets(name):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "rover_model" / "config" / f"geometry_{name}.yaml"
+    assert RoverGeometry.load_yaml(path) == preset(name)

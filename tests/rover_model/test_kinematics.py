@@ -370,3 +370,40 @@ def test_rotation_helpers():
                           [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                           [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
         assert_allclose(q_rot, rot, atol=1e-12)
+
+
+@pytest.mark.parametrize("course", ["step_then_slope", "ditch", "mars"])
+def test_traverse_of_named_courses_touches_without_sinking(course):
+    """Along the thesis's courses every solved posture rests on the ground (exact contact)."""
+    g = preset("fsrl")
+    if course == "step_then_slope":
+        t = terrain_mod.step_then_slope(width_m=1.0)
+        x = np.linspace(0.25, 1.3, 36)
+        y, yaw = 0.3, 0.0
+        batch = solve_posture_batch(t, g, x, np.full_like(x, y), yaw)
+    elif course == "ditch":
+        t = terrain_mod.ditch(0.06, 0.1, x_center_m=1.0, length_m=2.0, width_m=1.0)
+        x = np.linspace(0.5, 1.5, 36)
+        batch = solve_posture_batch(t, g, x, np.full_like(x, 0.3), 0.0)
+    else:
+        t = terrain_mod.mars_platform()
+        y = np.linspace(0.3, 2.1, 36)
+        batch = solve_posture_batch(t, g, np.full_like(y, 0.65), y, math.pi / 2)
+    assert batch.ok.all(), np.bincount(batch.status)
+    for i in range(len(batch)):
+        p = batch.posture(i)
+        check_links(g, p)
+        check_contacts(t, g, p)
+
+
+def test_joint_limit_is_reported():
+    """A bogie that would have to fold beyond its limit gives JOINT_LIMIT, not a posture."""
+    g = preset("fsrl")
+    from dataclasses import replace
+
+    tight = replace(g, bogie_limit_rad=math.radians(5.0))
+    t = terrain_mod.step(0.04, x_step_m=1.15, length_m=2.0, width_m=1.0)
+    batch = solve_posture_batch(t, tight, [1.0, 0.5], [0.3, 0.3], [0.0, 0.0])
+    assert batch.status[0] == PostureStatus.JOINT_LIMIT and batch.status[1] == PostureStatus.OK
+    with pytest.raises(PostureError, match="joint limits"):
+        solve_posture(t, tight, 1.0, 0.3, 0.0)

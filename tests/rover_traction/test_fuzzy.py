@@ -399,3 +399,95 @@ def test_invalid_rules_and_inputs() -> None:
         infer_torque_changes(np.zeros(5), 0.0, PARAMS)
     with pytest.raises(ControllerError, match="WheelMeasurements"):
         FuzzyTractionController().step(np.zeros(6), 0.05)  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------------------------------
+# Batches and per-rover parameters
+
+
+def heights_oracle(memberships: np.ndarray, rules: tuple[FuzzyRule, ...]) -> np.ndarray:
+    """Eq. 4-6 rule by rule: V[wheel, command] = max over the rules commanding it of min over their conditions."""
+    heights = np.zeros((3, 7))
+    for rule in rules:
+        strength = min(memberships[SIDE_WHEELS.index(w), MEASUREMENT_SET_NAMES.index(s)] for w, s in rule.conditions)
+        for wheel, command in rule.commands:
+            k = (SIDE_WHEELS.index(wheel), COMMAND_SET_NAMES.index(command))
+            heights[k] = max(heights[k], strength)
+    return heights
+
+
+SIDE_WHEELS = ("rear", "middle", "front")
+
+
+def random_rules(rng: np.random.Generator, count: int) -> tuple[FuzzyRule, ...]:
+    rules = []
+    for _ in range(count):
+        wheels = rng.permutation(SIDE_WHEELS)
+        conditions = tuple(
+            (str(w), str(rng.choice(MEASUREMENT_SET_NAMES))) for w in wheels[: rng.integers(1, 4)]
+        )
+        commanded = rng.permutation(SIDE_WHEELS)[: rng.integers(1, 4)]
+        commands = tuple((str(w), str(rng.choice(COMMAND_SET_NAMES))) for w in commanded)
+        rules.append(FuzzyRule(conditions=conditions, commands=commands))
+    return tuple(rules)
+
+
+@pytest.mark.parametrize("rule_count", [1, 7, 40])
+def test_command_heights_of_random_rule_sets_against_rule_by_rule_oracle(rule_count: int) -> None:
+    rng = np.random.default_rng(rule_count)
+    for _ in range(5):
+        rules = random_rules(rng, rule_count)
+        memberships = rng.uniform(0.0, 1.0, size=(4, 2, 3, 5)) * (rng.uniform(size=(4, 2, 3, 5)) < 0.7)
+        heights = command_heights(memberships, rules)
+        assert heights.shape == (4, 2, 3, 7)
+        for index in np.ndindex(4, 2):
+            assert_allclose(heights[index], heights_oracle(memberships[index], rules), atol=0.0)
+    assert_allclose(command_heights(memberships[0, 0], THESIS_RULES),
+                    heights_oracle(memberships[0, 0], THESIS_RULES), atol=0.0)
+
+
+def test_inference_of_an_empty_batch() -> None:
+    inference = infer_torque_changes(np.zeros((0, 6)), np.zeros((0, 6)), PARAMS)
+    assert inference.torque_changes_nm.shape == (0, 6)
+    assert inference.command_heights.shape == (0, 6, 7)
+
+
+def test_per_wheel_spacings_equal_scalar_spacings_wheel_by_wheel() -> None:
+    rng = np.random.default_rng(12)
+    tau_0 = np.array([0.01, 0.02, 0.03, 0.04, 0.05, 0.06])
+    omega_0 = np.array([0.05, 0.1, 0.2, 0.1, 0.05, 0.4])
+    params = FuzzyParams(tau_0_nm=tau_0, omega_0_rad_s=omega_0)
+    desired = rng.uniform(-0.5, 0.8, size=(30, 6))
+    measured = desired + rng.uniform(-3.0, 3.0, size=(30, 6)) * omega_0
+    batch = infer_torque_changes(measured, desired, params)
+    x = (measured - desired) / omega_0
+    assert_allclose(batch.normalised_errors, x, atol=0.0)
+    for j in range(6):
+        # The same normalised errors with omega_0 = 1, and wheel j's tau_0.
+        single = infer_torque_changes(x, np.zeros(6), FuzzyParams(tau_0_nm=tau_0[j], omega_0_rad_s=1.0))
+        assert_allclose(batch.torque_changes_nm[:, j], single.torque_changes_nm[:, j], rtol=0.0, atol=0.0)
+
+
+def test_batch_controller_with_per_rover_limits_saturates_each_rover_at_its_own_limit() -> None:
+    limits = np.array([[0.2], [0.5], [0.7]])
+    controller = FuzzyTractionController(FuzzyParams(tau_0_nm=0.05, omega_0_rad_s=0.1, max_torque_nm=limits))
+    speeds = np.tile([0.0, 0.0, 0.0, 1.0, 1.0, 1.0], (3, 1))  # right sides stalled, left sides racing
+    for _ in range(40):
+        out = controller.step(WheelMeasurements(speeds, np.full((3, 6), 0.5)), 0.05)
+    assert_allclose(out, limits * np.array([1, 1, 1, -1, -1, -1]), atol=0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"tau_0_nm": np.array([[0.01], [0.0]])}, "tau_0_nm must be finite and > 0"),
+        ({"omega_0_rad_s": np.array([[0.1], [math.nan]])}, "omega_0_rad_s must be finite"),
+        ({"tau_0_nm": np.array([[0.01], [0.6]]), "max_torque_nm": 0.5}, r"\(an array of shape \(2, 1\) from 0.01 "
+                                                                          r"to 0.6\) must not exceed"),
+        ({"tau_0_nm": np.full((2, 1), 0.01), "max_torque_nm": np.full((3, 6), 0.5)}, "must broadcast together"),
+        ({"omega_0_rad_s": np.ones(5)}, r"got shape \(5,\)"),
+    ],
+)
+def test_invalid_array_parameters(kwargs: dict, match: str) -> None:
+    with pytest.raises(ControllerError, match=match):
+        FuzzyParams(**kwargs)

@@ -155,3 +155,61 @@ def test_default_tracking_time_is_integral_time() -> None:
 def test_invalid_period(dt) -> None:
     with pytest.raises(ControllerError, match="dt_s"):
         PIController().step(WheelMeasurements(np.zeros(6), np.zeros(6)), dt)
+
+
+# ----------------------------------------------------------------------------------------------
+# Per-rover and per-wheel parameters
+
+
+def test_per_wheel_gains_equal_single_rovers_with_the_wheels_gains() -> None:
+    # The wheels of a PI controller are independent: wheel j of a controller with per-wheel gains equals wheel j
+    # of a controller whose scalar gains are wheel j's.  Blocked wheels for a while so that the limits act.
+    kp = np.array([0.3, 0.1, 0.6, 0.0, 0.5, 0.2])
+    ki = np.array([0.8, 2.0, 0.3, 1.0, 0.0, 0.5])
+    limit = np.array([0.1, 0.15, 0.2, 0.25, 0.2, 0.1])
+    for mode in ANTI_WINDUP_MODES:
+        per_wheel = simulate(PIParams(kp_nm_s_per_rad=kp, ki_nm_per_rad=ki, max_torque_nm=limit, anti_windup=mode),
+                             0.01, 2.0, blocked_until_s=0.8)
+        assert np.sum(np.any(np.abs(per_wheel[2]) >= limit, axis=0)) >= 4  # most wheels reach their limits
+        for j in range(6):
+            single = simulate(PIParams(kp_nm_s_per_rad=kp[j], ki_nm_per_rad=ki[j], max_torque_nm=limit[j],
+                                       anti_windup=mode), 0.01, 2.0, blocked_until_s=0.8)
+            assert_allclose(per_wheel[2][:, j], single[2][:, j], rtol=0.0, atol=0.0)
+            assert_allclose(per_wheel[3][:, j], single[3][:, j], rtol=0.0, atol=0.0)
+
+
+def test_batch_of_rovers_with_their_own_gains_in_the_linear_range() -> None:
+    # Two hundred rovers of six identical first-order wheels, each rover with its own Kp; one step from rest:
+    # tau = Kp e + Ki e dt, e = DESIRED.
+    kp = np.linspace(0.05, 0.5, 200)[:, None]
+    controller = PIController(PIParams(kp_nm_s_per_rad=kp, ki_nm_per_rad=0.8))
+    tau = controller.step(WheelMeasurements(np.zeros((200, 6)), np.full((200, 6), DESIRED)), 0.01)
+    assert tau.shape == (200, 6)
+    assert_allclose(tau, np.broadcast_to(kp * DESIRED + 0.8 * DESIRED * 0.01, (200, 6)), rtol=1e-15)
+
+
+def test_effective_tracking_time_per_rover() -> None:
+    params = PIParams(kp_nm_s_per_rad=np.array([[0.3], [0.0], [0.4]]), ki_nm_per_rad=np.array([[0.6], [1.0], [0.0]]))
+    assert_allclose(params.effective_tracking_time_s, [[0.5], [1.0], [1.0]], rtol=1e-15)
+    given = PIParams(kp_nm_s_per_rad=np.full((3, 1), 0.3), tracking_time_s=np.array([[1.0], [2.0], [3.0]]))
+    assert_allclose(given.effective_tracking_time_s, [[1.0], [2.0], [3.0]], atol=0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"kp_nm_s_per_rad": np.array([[0.1], [-0.2]])}, r"PI gains must be >= 0, got Kp=an array of shape \(2, 1\)"),
+        ({"kp_nm_s_per_rad": np.array([0.0, 0.1]).reshape(2, 1), "ki_nm_per_rad": np.array([[0.0], [1.0]])},
+         "cannot both be 0"),
+        ({"kp_nm_s_per_rad": np.zeros(6), "ki_nm_per_rad": np.array([1.0, 1.0, 0.0, 1.0, 1.0, 1.0])},
+         "cannot both be 0"),
+        ({"max_torque_nm": np.array([[0.5], [0.0]])}, "max_torque_nm must be > 0"),
+        ({"tracking_time_s": np.array([[1.0], [-1.0]])}, "tracking_time_s must be > 0 s or None"),
+        ({"tracking_time_s": "1"}, "tracking_time_s must be a real number or an array"),
+        ({"ki_nm_per_rad": np.ones((2, 3))}, r"ki_nm_per_rad must be a real number or an array of shape \(\.\.\., 1\)"),
+        ({"kp_nm_s_per_rad": np.ones((2, 1)), "ki_nm_per_rad": np.ones((3, 6))}, "must broadcast together"),
+    ],
+)
+def test_invalid_array_parameters(kwargs: dict, match: str) -> None:
+    with pytest.raises(ControllerError, match=match):
+        PIParams(**kwargs)

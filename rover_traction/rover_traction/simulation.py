@@ -1,0 +1,570 @@
+"""Closed-loop quasi-static simulation of a rocker-bogie rover driving straight over a terrain (thesis 4.2, 5.3).
+
+The rover drives along its heading from a start pose; a traction controller (any object with ``reset`` and
+``step``, e.g. :mod:`rover_traction`) commands the six wheel torques at the control rate from tachometer readings.
+Each control period:
+
+1. **Posture and loads.** The posture along the straight path is solved once per task by the exact inverse
+   kinematics (2.4) on a fine grid of the path abscissa ``s`` (the right middle wheel's horizontal distance from the
+   start) and interpolated; so are the two sides' planar problems and body loads of 3.2 (weight at the centre of
+   mass, transverse forces, body balance) and the stability margin of 3.5.1.
+2. **Motors** (5-1). The amplifiers are current sources: the commanded torque sets the current (saturated at the
+   rating); the output torque loses the viscous ``b w`` and the Coulomb ``tau_c sgn(w)`` friction of each motor.
+   At rest the Coulomb friction holds the rover (stiction) as long as the net force does not exceed it.
+3. **Contacts** (4.2). :func:`rover_model.planar.planar_response` gives each side's normal and traction forces and
+   which wheels stick, slip (traction exactly ``mu_d N``) or lose contact. A wheel that slips keeps the dynamic
+   coefficient until its rim speed matches the ground again (static friction only re-engages on re-sticking:
+   this is what makes slipping costly on the 18 degree slope of 5.3.2.1).
+4. **Motion.** The body's x'' force (horizontal along the heading) accelerates the rover's mass; sticking wheels
+   roll with the ground (their speed follows the path: ``w = g(s) ds/dt / r`` with ``g`` the wheel centre's
+   speed along its ground tangent per unit of ``s``, which differs from wheel to wheel on uneven ground); slipping
+   and lifted wheels spin up or down by 4-5, ``dw/dt = (tau - r T) / I``, with the wheel's inertia including the
+   motor rotor seen through the gear head.
+5. **Sensors.** Tachometers (noise, quantisation, sample-and-hold at their rate); potentiometers and the
+   accelerometer are recorded in the trace.
+
+Outcomes: ``REACHED`` the goal distance, ``STALLED`` (no progress for ``stall_time_s``), ``SLID_BACK`` (behind
+the start by ``slide_back_m``), ``TIPPED`` (force-angle margin <= 0), ``TIMEOUT``, ``NO_POSTURE`` (the path
+leaves the terrain or the linkage's range). Many trials run in lockstep as one batch; each trial's friction,
+start and motor constants are randomised around nominal (seeded, deterministic).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from rover_model import terrain as terrain_mod
+from rover_model.errors import RoverModelError
+from rover_model.geometry import RoverGeometry, preset
+from rover_model.kinematics import PostureStatus, solve_posture_batch
+from rover_model.motor import FSRL_MOTORS, MotorParams
+from rover_model.planar import PlanarSide, WheelState, planar_response
+from rover_model.stability import EARTH_GRAVITY_M_S2, stability_margin
+from rover_model.statics import side_loads
+from rover_model.terrain import Terrain
+from rover_traction.controller import WheelMeasurements
+
+__all__ = ["Outcome", "Task", "SensorParams", "Randomisation", "TrialResults", "Trace", "SimulationResult",
+           "TASK_NAMES", "make_task", "simulate", "wheel_inertia_kgm2"]
+
+#: Rotor inertia of the Portescap 23 mm motor assumed here, kg m^2 (not given in the thesis).
+ROTOR_INERTIA_KGM2 = 1.5e-7
+
+
+class Outcome(enum.IntEnum):
+    """How a trial ended."""
+
+    REACHED = 0
+    STALLED = 1
+    SLID_BACK = 2
+    TIPPED = 3
+    TIMEOUT = 4
+    NO_POSTURE = 5
+
+
+@dataclass(frozen=True)
+class Task:
+    """A straight drive over a terrain.
+
+    Attributes
+    ----------
+    name : str
+    terrain : Terrain
+    geometry : RoverGeometry
+    start_x_m, start_y_m, heading_rad : float
+        Start of the right middle wheel's centre and the heading.
+    goal_distance_m : float
+        Distance along the heading to reach, m.
+    time_limit_s : float
+        Time allowed, s.
+    mu_static, mu_dynamic : float
+        Nominal wheel-ground friction (``0 < mu_dynamic <= mu_static``).
+    desired_wheel_speed_rad_s : float
+        Wheel speed asked of the controller, rad/s (0.5 rad/s is 2.5 cm/s for the lab rover's wheels).
+    gravity_m_s2 : float
+    stall_time_s : float
+        A trial that advances less than 1 mm in this time has stalled, s.
+    slide_back_m : float
+        A trial this far behind its start has slid back, m.
+    motors : tuple of 6 MotorParams
+        Nominal wheel motors (wheel order).
+    """
+
+    name: str
+    terrain: Terrain
+    geometry: RoverGeometry
+    start_x_m: float
+    start_y_m: float
+    heading_rad: float
+    goal_distance_m: float
+    time_limit_s: float
+    mu_static: float = 0.6
+    mu_dynamic: float = 0.5
+    desired_wheel_speed_rad_s: float = 0.5
+    gravity_m_s2: float = EARTH_GRAVITY_M_S2
+    stall_time_s: float = 8.0
+    slide_back_m: float = 0.02
+    motors: tuple = FSRL_MOTORS
+
+    def __post_init__(self) -> None:
+        for name in ("goal_distance_m", "time_limit_s", "mu_static", "mu_dynamic", "gravity_m_s2", "stall_time_s",
+                     "slide_back_m"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0):
+                raise RoverModelError(f"Task.{name} must be a finite number > 0; got {value!r}")
+        if self.mu_dynamic > self.mu_static:
+            raise RoverModelError(f"Task.mu_dynamic ({self.mu_dynamic}) must not exceed mu_static ({self.mu_static})")
+        for name in ("start_x_m", "start_y_m", "heading_rad", "desired_wheel_speed_rad_s"):
+            if not math.isfinite(float(getattr(self, name))):
+                raise RoverModelError(f"Task.{name} must be finite")
+        if len(self.motors) != 6 or not all(isinstance(m, MotorParams) for m in self.motors):
+            raise RoverModelError("Task.motors must be six MotorParams in wheel order")
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Sensors of the lab rover (MOD 1.1, Appendix D): tachometers, potentiometers, an accelerometer.
+
+    Attributes
+    ----------
+    tach_noise_sd_rad_s : float
+        Standard deviation of the tachometer noise, rad/s.
+    tach_resolution_rad_s : float
+        Quantisation step of the tachometer reading, rad/s (0 for none).
+    tach_rate_hz : float
+        Tachometer sample rate, Hz (readings are held between samples).
+    pot_noise_sd_rad : float
+        Potentiometer noise, rad.
+    accel_noise_sd_m_s2 : float
+        Accelerometer noise, m/s^2.
+    """
+
+    tach_noise_sd_rad_s: float = 0.01
+    tach_resolution_rad_s: float = 0.005
+    tach_rate_hz: float = 100.0
+    pot_noise_sd_rad: float = 0.002
+    accel_noise_sd_m_s2: float = 0.02
+
+
+@dataclass(frozen=True)
+class Randomisation:
+    """Spreads of the per-trial randomisation around nominal (relative standard deviations unless in m).
+
+    ``mu_rel_sd`` scales both friction coefficients of a trial by one factor; ``start_sd_m`` moves the start along
+    the heading; ``motor_rel_sd`` scales each motor's torque constant and friction; ``sensor_noise`` switches the
+    tachometer noise on.
+    """
+
+    mu_rel_sd: float = 0.05
+    start_sd_m: float = 0.005
+    motor_rel_sd: float = 0.05
+    sensor_noise: bool = True
+
+
+@dataclass(frozen=True)
+class TrialResults:
+    """Per-trial results, arrays (n_trials,).
+
+    Attributes
+    ----------
+    outcome : ndarray of int
+        :class:`Outcome` values.
+    time_s : ndarray
+        Time at which the trial ended, s.
+    distance_m : ndarray
+        Distance advanced along the heading (negative if it slid back), m.
+    mean_slip, max_slip : ndarray
+        Kinematic wheel slip ``|w r - v_rim| / max(|w r|, |v_rim|)`` (0 rolling, 1 spinning or dragged), averaged
+        over time and wheels, and its largest value.
+    max_traction_ratio : ndarray
+        Largest ``|T| / (mu_s N)`` of a sticking wheel (3-48), how close a wheel came to slipping.
+    energy_j : ndarray
+        Winding energy of the six motors (3-38 integrated), J.
+    mu_static, mu_dynamic : ndarray
+        The trial's friction.
+    """
+
+    outcome: np.ndarray
+    time_s: np.ndarray
+    distance_m: np.ndarray
+    mean_slip: np.ndarray
+    max_slip: np.ndarray
+    max_traction_ratio: np.ndarray
+    energy_j: np.ndarray
+    mu_static: np.ndarray
+    mu_dynamic: np.ndarray
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of trials that reached the goal."""
+        return float(np.mean(self.outcome == Outcome.REACHED))
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Time histories of trial 0 (arrays (T,) or (T, 6) in wheel order)."""
+
+    time_s: np.ndarray
+    position_m: np.ndarray
+    speed_m_s: np.ndarray
+    normal_forces_n: np.ndarray
+    traction_forces_n: np.ndarray
+    torques_nm: np.ndarray
+    commanded_torques_nm: np.ndarray
+    wheel_speeds_rad_s: np.ndarray
+    measured_wheel_speeds_rad_s: np.ndarray
+    wheel_states: np.ndarray
+    suspension_angles_rad: np.ndarray
+    acceleration_m_s2: np.ndarray
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Results of :func:`simulate`."""
+
+    task: Task
+    controller: str
+    trials: TrialResults
+    trace: Trace | None
+    control_rate_hz: float
+    seed: int
+    steps: int = field(default=0)
+
+
+# ---------------------------------------------------------------------------------------------------- tasks
+TASK_NAMES = ("flat", "slope18", "step_then_slope", "mars", "custom")
+
+
+def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: float = 20.0,
+              step_height_m: float = 0.0762, **overrides) -> Task:
+    """A named task: ``flat``, ``slope18`` (5.3.2.1: 18 degrees, mu_s = 0.33), ``step_then_slope`` (5.3.2.2,
+    figure 5-7), ``mars`` (the 5.2.2 platform, north across the ditch) or ``custom`` (a step of ``step_height_m``
+    then a slope of ``slope_deg``; a zero step or slope leaves it out). ``overrides`` replace Task fields."""
+    g = geometry or preset("fsrl")
+    h = g.wheel_radius_m / 2.0
+    width = max(1.0, 4.0 * g.track_width_m)
+    y0 = width / 2.0 - g.track_width_m / 2.0
+    back = g.wheelbase_m + 3.0 * g.wheel_radius_m            # room behind the middle wheel for the rear wheel
+    if name == "flat":
+        t = terrain_mod.flat(2.5, width, spacing_m=h)
+        base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=1.0, time_limit_s=60.0)
+    elif name == "slope18":
+        t = terrain_mod.slope(math.radians(18.0), length_m=2.0, width_m=width, spacing_m=h)
+        base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=0.5, time_limit_s=60.0,
+                    mu_static=0.33, mu_dynamic=0.28)
+    elif name in ("step_then_slope", "custom"):
+        if name == "step_then_slope":
+            t = terrain_mod.step_then_slope(width_m=width, spacing_m=h)
+            slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0))
+        else:
+            if slope_deg < 0 or step_height_m < 0:
+                raise RoverModelError("custom tasks take slope_deg >= 0 and step_height_m >= 0")
+            if slope_deg > 0:
+                t = terrain_mod.step_then_slope(step_height_m=step_height_m,
+                                                slope_angle_rad=math.radians(slope_deg), slope_rise_m=0.15,
+                                                width_m=width, spacing_m=h)
+                slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(slope_deg))
+            elif step_height_m > 0:
+                x_step = round(0.6 / h) * h
+                t = terrain_mod.step(step_height_m, x_step_m=x_step, length_m=2.5, width_m=width, spacing_m=h)
+                slope_end = x_step
+            else:
+                t = terrain_mod.flat(2.5, width, spacing_m=h)
+                slope_end = 0.6
+        start = 0.6 - 0.05 - g.nominal.front_axle_m[0] - g.wheel_radius_m     # front wheel just before the step
+        start = max(start, back)
+        goal = slope_end + g.wheelbase_m + 0.1 - start                         # rear wheel past the slope's top
+        base = dict(start_x_m=start, start_y_m=y0, heading_rad=0.0, goal_distance_m=goal, time_limit_s=120.0)
+    elif name == "mars":
+        t = terrain_mod.mars_platform(spacing_m=h)
+        base = dict(start_x_m=0.5 + g.track_width_m / 2, start_y_m=back, heading_rad=math.pi / 2,
+                    goal_distance_m=1.5, time_limit_s=120.0)
+    else:
+        raise RoverModelError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
+    base.update(overrides)
+    return Task(name=overrides.pop("name", name) if "name" in overrides else name, terrain=t, geometry=g, **{
+        k: v for k, v in base.items() if k != "name"})
+
+
+def _holding_torques(task: Task) -> np.ndarray:
+    """Wheel torques that hold the rover at rest at the task's start (zeros if none exists), (6,) N m."""
+    from rover_model.kinematics import solve_posture
+    from rover_model.statics import solve_statics
+
+    pose = solve_posture(task.terrain, task.geometry, task.start_x_m, task.start_y_m, task.heading_rad)
+    res = solve_statics(task.terrain, task.geometry, pose, mu=task.mu_static, objective="traction",
+                        gravity_m_s2=task.gravity_m_s2, motors=task.motors)
+    return np.asarray(res.wheel_torques_nm) if bool(res.feasible) else np.zeros(6)
+
+
+def wheel_inertia_kgm2(geometry: RoverGeometry, motors) -> np.ndarray:
+    """Each wheel's inertia about its axle with the motor rotor seen through the gear head, (6,) kg m^2."""
+    wheel = 0.5 * geometry.mass.wheel_mass_kg * geometry.wheel_radius_m ** 2
+    return np.array([wheel + ROTOR_INERTIA_KGM2 * m.gear_ratio ** 2 for m in motors])
+
+
+# ---------------------------------------------------------------------------------------------------- path table
+@dataclass(frozen=True)
+class _PathTable:
+    s: np.ndarray                 # (S,)
+    ok: np.ndarray                # (S,) posture solved
+    points: np.ndarray            # (S, 2, 3, 2)
+    angles: np.ndarray            # (S, 2, 3)
+    bogie: np.ndarray             # (S, 2, 2)
+    rocker: np.ndarray            # (S, 2, 2)
+    fz: np.ndarray                # (S, 2)
+    my: np.ndarray                # (S, 2)
+    fx_in: np.ndarray             # (S,)
+    gain: np.ndarray              # (S, 6) wheel-centre speed along its ground tangent per unit ds
+    margin: np.ndarray            # (S,) force-angle margin
+    suspension: np.ndarray        # (S, 4)
+    pitch: np.ndarray             # (S,)
+
+
+def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
+    s = np.arange(s_lo, s_hi + ds, ds)
+    c, sn = math.cos(task.heading_rad), math.sin(task.heading_rad)
+    batch = solve_posture_batch(task.terrain, task.geometry, task.start_x_m + s * c, task.start_y_m + s * sn,
+                                np.full(s.shape, task.heading_rad))
+    ok = batch.ok
+    if not ok.any():
+        raise RoverModelError(f"task {task.name!r}: no posture anywhere along the path")
+    fill = np.where(ok, np.arange(s.size), np.nonzero(ok)[0][0])
+    sub = solve_posture_batch(task.terrain, task.geometry, (task.start_x_m + s * c)[fill],
+                              (task.start_y_m + s * sn)[fill], np.full(s.shape, task.heading_rad)) if not ok.all() \
+        else batch
+    loads = side_loads(task.geometry, sub, gravity_m_s2=task.gravity_m_s2)
+    stab = stability_margin(sub, task.geometry, gravity_m_s2=task.gravity_m_s2)
+    # Rolling gain: wheel centre velocity along its ground tangent per unit of s.
+    centers = sub.wheel_centers_m
+    dc = np.gradient(centers, ds, axis=0)                        # (S, 6, 3)
+    yaw = np.full(s.shape, task.heading_rad)
+    xpp = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], -1)
+    zpp = np.cross(xpp, sub.rotation[:, :, 1])
+    alpha = sub.contact_angles_rad
+    tangent = np.cos(alpha)[..., None] * xpp[:, None] + np.sin(alpha)[..., None] * zpp[:, None]
+    gain = np.einsum("skj,skj->sk", dc, tangent)
+    sides = loads.sides
+    return _PathTable(s=s, ok=ok, points=np.array(sides.contact_points_m), angles=np.array(sides.contact_angles_rad),
+                      bogie=np.array(sides.bogie_pivot_m), rocker=np.array(sides.rocker_pivot_m),
+                      fz=loads.force_z_n, my=loads.moment_y_nm, fx_in=loads.input_force_n[:, 0], gain=gain,
+                      margin=np.asarray(stab.force_angle_margin), suspension=sub.suspension_angles_rad,
+                      pitch=sub.pitch_rad)
+
+
+def _interp(table: _PathTable, s: np.ndarray):
+    """Linear interpolation of the table at abscissae s (n,); returns the arrays and the posture-ok mask."""
+    x = (s - table.s[0]) / (table.s[1] - table.s[0])
+    i = np.clip(np.floor(x).astype(np.int64), 0, table.s.size - 2)
+    w = np.clip(x - i, 0.0, 1.0)
+    inside = (x >= 0) & (x <= table.s.size - 1)
+    ok = inside & table.ok[i] & table.ok[i + 1]
+
+    def lerp(arr):
+        a, b = arr[i], arr[i + 1]
+        ww = w.reshape((-1,) + (1,) * (a.ndim - 1))
+        return a + ww * (b - a)
+
+    return ok, lerp
+
+
+# ---------------------------------------------------------------------------------------------------- simulation
+def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
+             sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
+             trace: bool = False, progress=None, path_step_m: float = 0.002,
+             hold_start: bool = True) -> SimulationResult:
+    """Run ``n_trials`` randomised trials of a task in lockstep with one (batched) controller.
+
+    Parameters
+    ----------
+    task : Task
+    controller
+        A traction controller (``reset(initial_torques (n, 6))``, ``step(measurements, dt_s) -> (n, 6)``), e.g.
+        ``rover_traction.make_controller("fuzzy")``; it is reset to zero torques before the run.
+    n_trials : int
+    seed : int
+        Seed of the randomisation and the sensor noise (the run is deterministic for a seed).
+    control_rate_hz : float
+        Control (and integration) rate, Hz.
+    sensors : SensorParams
+    randomisation : Randomisation
+    trace : bool
+        Record the time histories of trial 0.
+    progress : callable(float), optional
+        Called with the fraction of simulated time done, about every 5 %.
+    path_step_m : float
+        Spacing of the precomputed posture table along the path, m.
+    hold_start : bool
+        Start the controller from the torques that hold the rover at rest at its nominal start (the power-optimal
+        static distribution of 3.4, :func:`rover_model.statics.solve_statics`), as a rover that was parked there;
+        zero torques otherwise (or where no static equilibrium exists).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if int(n_trials) < 1:
+        raise RoverModelError(f"n_trials must be >= 1; got {n_trials!r}")
+    if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
+        raise RoverModelError(f"control_rate_hz must be > 0 Hz; got {control_rate_hz!r}")
+    n = int(n_trials)
+    dt = 1.0 / float(control_rate_hz)
+    g = task.geometry
+    r = g.wheel_radius_m
+    mass = g.total_mass_kg
+    rng = np.random.default_rng(seed)
+    # Per-trial randomisation.
+    mu_scale = np.clip(1.0 + randomisation.mu_rel_sd * rng.standard_normal(n), 0.2, None)
+    mu_s = task.mu_static * mu_scale
+    mu_d = task.mu_dynamic * mu_scale
+    s0 = randomisation.start_sd_m * rng.standard_normal(n)
+    motor_scale = np.clip(1.0 + randomisation.motor_rel_sd * rng.standard_normal((n, 6)), 0.2, None)
+    k_out = np.array([m.output_torque_constant_nm_per_a for m in task.motors]) * motor_scale
+    tau_c = np.array([m.coulomb_friction_nm for m in task.motors]) * motor_scale
+    visc = np.array([m.viscous_friction_nm_s_per_rad for m in task.motors]) * motor_scale
+    i_max = np.array([m.max_current_a for m in task.motors])
+    resistance = np.array([m.resistance_ohm for m in task.motors])
+    inertia = wheel_inertia_kgm2(g, task.motors)
+    # Path table covering every trial's start and the goal with margin.
+    s_lo = min(-task.slide_back_m - 0.02, float(s0.min()) - 0.02)
+    table = _path_table(task, s_lo, task.goal_distance_m + float(s0.max()) + 0.02, path_step_m)
+    # State.
+    s = s0.copy()
+    v = np.zeros(n)
+    omega = np.zeros((n, 6))
+    slipping = np.zeros((n, 6), dtype=bool)
+    done = np.zeros(n, dtype=bool)
+    outcome = np.full(n, Outcome.TIMEOUT, dtype=np.int64)
+    t_end = np.full(n, task.time_limit_s)
+    energy = np.zeros(n)
+    slip_sum = np.zeros(n)
+    slip_max = np.zeros(n)
+    ratio_max = np.zeros(n)
+    steps_alive = np.zeros(n)
+    last_progress_s = s.copy()
+    last_progress_t = np.zeros(n)
+    held = np.zeros((n, 6))
+    next_sample = 0.0
+    omega_d = np.full((n, 6), task.desired_wheel_speed_rad_s)
+    controller.reset(np.broadcast_to(_holding_torques(task) if hold_start else np.zeros(6), (n, 6)).copy())
+    rec: dict = {k: [] for k in Trace.__dataclass_fields__} if trace else None
+    n_steps = int(math.ceil(task.time_limit_s / dt))
+    report_every = max(1, n_steps // 20)
+    for step in range(n_steps):
+        time = step * dt
+        act = ~done
+        if not act.any():
+            break
+        ok, lerp = _interp(table, s)
+        # Sensors: tachometers sampled at their rate, noisy and quantised, held in between.
+        if time + 1e-12 >= next_sample:
+            meas = omega.copy()
+            if randomisation.sensor_noise and sensors.tach_noise_sd_rad_s > 0:
+                meas = meas + sensors.tach_noise_sd_rad_s * rng.standard_normal((n, 6))
+            if sensors.tach_resolution_rad_s > 0:
+                meas = np.round(meas / sensors.tach_resolution_rad_s) * sensors.tach_resolution_rad_s
+            held = meas
+            next_sample += 1.0 / sensors.tach_rate_hz
+        command = np.asarray(controller.step(WheelMeasurements(held, omega_d, time_s=time), dt), dtype=float)
+        command = np.where(act[:, None], command, 0.0)
+        current = np.clip(command / k_out, -i_max, i_max)
+        tau_motor = k_out * current
+        moving = np.abs(omega) > 1e-6
+        # Turning wheels lose the viscous and Coulomb friction (5-1); at rest the Coulomb friction is a reserve
+        # that holds the drive train against the net force (below).
+        tau_out = tau_motor - visc * omega - np.where(moving, tau_c * np.sign(omega), 0.0)
+        sides = PlanarSide(contact_points_m=lerp(table.points), contact_angles_rad=lerp(table.angles),
+                           bogie_pivot_m=lerp(table.bogie), rocker_pivot_m=lerp(table.rocker), wheel_radius_m=r)
+        mu_s_eff = np.where(slipping, mu_d[:, None], mu_s[:, None]).reshape(n, 2, 3)
+        resp = planar_response(sides, tau_out.reshape(n, 2, 3), lerp(table.fz), lerp(table.my),
+                               mu_static=mu_s_eff, mu_dynamic=np.broadcast_to(mu_d[:, None, None], (n, 2, 3)),
+                               wheel_inertia_kgm2=inertia.reshape(2, 3))
+        normal = resp.normal_forces_n.reshape(n, 6)
+        traction = resp.traction_forces_n.reshape(n, 6)
+        states = resp.wheel_states.reshape(n, 6)
+        force = lerp(table.fx_in) - resp.body_force_x_n.sum(-1)
+        gain = lerp(table.gain)
+        # Stiction of the drive train at rest: the rover stays put while the Coulomb friction can hold it.
+        at_rest = np.abs(v) < 1e-6
+        hold = np.sum(np.where(states == WheelState.STICK, tau_c * np.abs(gain), 0.0), -1) / r
+        stick = states == WheelState.STICK
+        # The gear heads' viscous friction makes the rover's speed stiff (time constant m r^2 / (6 b) of a few
+        # milliseconds): it is integrated implicitly, its force at the new speed -c (v_new - v) added to the
+        # explicit net force.
+        damping = np.sum(np.where(stick, visc * gain * gain, 0.0), -1) / (r * r)
+        drive = np.where(at_rest, force - np.sign(force) * hold, force)
+        acc = np.where(at_rest & (np.abs(force) <= hold), 0.0, drive / (mass + damping * dt))
+        acc = np.where(ok & act, acc, 0.0)
+        spin = np.nan_to_num(resp.wheel_angular_acceleration_rad_s2.reshape(n, 6))
+        v_new = np.where(act, v + acc * dt, v)
+        # Wheels: sticking ones roll with the ground; slipping or lifted ones spin by 4-5.
+        rim = gain * v_new[:, None] / r
+        omega_new = np.where(stick, rim, omega + spin * dt)
+        # A slipping wheel re-sticks when its rim speed crosses the ground's.
+        crossed = ~stick & (np.sign(omega_new - rim) != np.sign(omega - gain * v[:, None] / r))
+        omega_new = np.where(crossed, rim, omega_new)
+        slipping = (~stick & ~crossed) & (states != WheelState.LIFTED)
+        omega = np.where(act[:, None], omega_new, omega)
+        s = np.where(act, s + v_new * dt, s)
+        v = v_new
+        # Measures.
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ground = gain * v[:, None]
+            denom = np.maximum(np.maximum(np.abs(omega * r), np.abs(ground)), 1e-9)
+            kin_slip = np.clip(np.abs(omega * r - ground) / denom, 0.0, 1.0)
+            kin_slip = np.where(np.abs(omega * r) + np.abs(ground) < 1e-6, 0.0, kin_slip)
+            tr = np.where(stick & (normal > 0), np.abs(traction) / (mu_s_eff.reshape(n, 6) * normal), 0.0)
+        energy += np.where(act, np.sum(resistance * current ** 2, -1) * dt, 0.0)
+        slip_sum += np.where(act, kin_slip.mean(-1), 0.0)
+        slip_max = np.where(act, np.maximum(slip_max, kin_slip.max(-1)), slip_max)
+        ratio_max = np.where(act, np.maximum(ratio_max, tr.max(-1)), ratio_max)
+        steps_alive += act
+        if rec is not None and act[0]:
+            rec["time_s"].append(time + dt)
+            rec["position_m"].append(s[0])
+            rec["speed_m_s"].append(v[0])
+            rec["normal_forces_n"].append(normal[0])
+            rec["traction_forces_n"].append(traction[0])
+            rec["torques_nm"].append(tau_out[0])
+            rec["commanded_torques_nm"].append(command[0])
+            rec["wheel_speeds_rad_s"].append(omega[0])
+            rec["measured_wheel_speeds_rad_s"].append(held[0])
+            rec["wheel_states"].append(states[0])
+            rec["suspension_angles_rad"].append(
+                lerp(table.suspension)[0] + sensors.pot_noise_sd_rad * rng.standard_normal(4))
+            rec["acceleration_m_s2"].append(acc[0] + sensors.accel_noise_sd_m_s2 * rng.standard_normal())
+        # Outcomes.
+        now = time + dt
+        progressed = s > last_progress_s + 1e-3
+        last_progress_s = np.where(progressed, s, last_progress_s)
+        last_progress_t = np.where(progressed, now, last_progress_t)
+        margin = lerp(table.margin)
+        ends = [
+            (~ok, Outcome.NO_POSTURE),
+            (margin <= 0.0, Outcome.TIPPED),
+            (s - s0 >= task.goal_distance_m, Outcome.REACHED),
+            (s - s0 <= -task.slide_back_m, Outcome.SLID_BACK),
+            (now - last_progress_t >= task.stall_time_s, Outcome.STALLED),
+        ]
+        for cond, kind in ends:
+            new = act & cond & ~done
+            outcome[new] = kind
+            t_end[new] = now
+            done |= new
+        if progress is not None and (step % report_every == 0):
+            progress(min(1.0, now / task.time_limit_s))
+    if progress is not None:
+        progress(1.0)
+    trials = TrialResults(outcome=outcome, time_s=t_end, distance_m=s - s0,
+                          mean_slip=slip_sum / np.maximum(steps_alive, 1), max_slip=slip_max,
+                          max_traction_ratio=ratio_max, energy_j=energy, mu_static=mu_s, mu_dynamic=mu_d)
+    tr_obj = None
+    if rec is not None and rec["time_s"]:
+        tr_obj = Trace(**{k: np.asarray(v) for k, v in rec.items()})
+    return SimulationResult(task=task, controller=getattr(controller, "name", type(controller).__name__),
+                            trials=trials, trace=tr_obj, control_rate_hz=float(control_rate_hz), seed=int(seed),
+                            steps=step + 1)

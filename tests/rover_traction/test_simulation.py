@@ -1,0 +1,99 @@
+"""Closed-loop quasi-static simulator: steady rolling, friction limits, energy bookkeeping, determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from rover_model.errors import RoverModelError
+from rover_traction.controller import make_controller
+from rover_traction.simulation import (Outcome, Randomisation, SensorParams, Task, make_task, simulate,
+                                       wheel_inertia_kgm2)
+
+QUIET = Randomisation(mu_rel_sd=0.0, start_sd_m=0.0, motor_rel_sd=0.0, sensor_noise=False)
+EXACT_SENSORS = SensorParams(tach_noise_sd_rad_s=0.0, tach_resolution_rad_s=0.0)
+
+
+def test_flat_ground_pi_rolls_at_the_desired_speed_without_slip():
+    task = make_task("flat", goal_distance_m=0.2, time_limit_s=20.0)
+    res = simulate(task, make_controller("pi"), n_trials=2, seed=3, randomisation=QUIET, sensors=EXACT_SENSORS,
+                   trace=True)
+    assert np.all(res.trials.outcome == Outcome.REACHED)
+    tr = res.trace
+    late = tr.time_s > 3.0
+    r = task.geometry.wheel_radius_m
+    # Steady state: every wheel at the asked speed, the rover at w r, no wheel slipping, none lifted.
+    assert_allclose(tr.wheel_speeds_rad_s[late], task.desired_wheel_speed_rad_s, atol=0.02)
+    assert_allclose(tr.speed_m_s[late], task.desired_wheel_speed_rad_s * r, rtol=0.04)
+    assert np.all(tr.wheel_states[late] == 0)
+    assert res.trials.mean_slip.max() < 0.02
+    # Time to goal: distance over the steady speed, plus the short start-up.
+    expected = 0.2 / (task.desired_wheel_speed_rad_s * r)
+    assert expected < res.trials.time_s[0] < expected + 2.0
+
+
+@pytest.mark.parametrize("controller", ["pi", "fuzzy"])
+def test_slope_steeper_than_the_friction_angle_is_never_climbed(controller):
+    mu = 0.3
+    slope = math.degrees(math.atan(mu)) + 4.0
+    task = make_task("custom", slope_deg=slope, step_height_m=0.0, mu_static=mu, mu_dynamic=0.25,
+                     time_limit_s=20.0)
+    # Start on the slope itself.
+    task = Task(**{**task.__dict__, "start_x_m": 0.6 + 0.15 + 0.1, "goal_distance_m": 0.15})
+    res = simulate(task, make_controller(controller), n_trials=8, seed=4)
+    assert np.all(res.trials.outcome != Outcome.REACHED)
+    assert np.all(res.trials.distance_m < 0.15)
+
+
+def test_energy_is_the_winding_power_of_the_currents():
+    """Energy = sum over steps of R i^2 dt, recomputed from the trace's commanded torques."""
+    task = make_task("flat", goal_distance_m=0.05, time_limit_s=10.0)
+    res = simulate(task, make_controller("pi"), n_trials=1, seed=0, randomisation=QUIET, sensors=EXACT_SENSORS,
+                   trace=True)
+    k_out = np.array([m.output_torque_constant_nm_per_a for m in task.motors])
+    i_max = np.array([m.max_current_a for m in task.motors])
+    resistance = np.array([m.resistance_ohm for m in task.motors])
+    current = np.clip(res.trace.commanded_torques_nm / k_out, -i_max, i_max)
+    energy = np.sum(resistance * current ** 2) / res.control_rate_hz
+    assert_allclose(res.trials.energy_j[0], energy, rtol=1e-9)
+    # The distance travelled is the integral of the speed.
+    assert_allclose(res.trials.distance_m[0], np.sum(res.trace.speed_m_s) / res.control_rate_hz, rtol=1e-9,
+                    atol=1e-9)
+
+
+def test_runs_are_deterministic_for_a_seed():
+    task = make_task("flat", goal_distance_m=0.03, time_limit_s=5.0)
+    a = simulate(task, make_controller("fuzzy"), n_trials=3, seed=9)
+    b = simulate(task, make_controller("fuzzy"), n_trials=3, seed=9)
+    c = simulate(task, make_controller("fuzzy"), n_trials=3, seed=10)
+    for field in ("outcome", "time_s", "distance_m", "energy_j", "mu_static"):
+        assert np.array_equal(getattr(a.trials, field), getattr(b.trials, field))
+    assert not np.array_equal(a.trials.mu_static, c.trials.mu_static)
+
+
+def test_controller_off_stays_parked_on_flat_ground_and_stalls():
+    task = make_task("flat", time_limit_s=10.0, stall_time_s=3.0)
+    res = simulate(task, make_controller("off"), n_trials=2, seed=1)
+    assert np.all(res.trials.outcome == Outcome.STALLED)
+    assert_allclose(res.trials.distance_m, 0.0, atol=1e-12)
+
+
+def test_bad_inputs():
+    with pytest.raises(RoverModelError, match="unknown task"):
+        make_task("moon")
+    with pytest.raises(RoverModelError, match="mu_dynamic"):
+        make_task("flat", mu_static=0.3, mu_dynamic=0.5)
+    with pytest.raises(RoverModelError, match="n_trials"):
+        simulate(make_task("flat"), make_controller("pi"), n_trials=0)
+    with pytest.raises(RoverModelError, match="control_rate_hz"):
+        simulate(make_task("flat"), make_controller("pi"), control_rate_hz=0.0)
+
+
+def test_wheel_inertia_includes_the_rotor_through_the_gear_head():
+    task = make_task("flat")
+    inertia = wheel_inertia_kgm2(task.geometry, task.motors)
+    g = task.geometry
+    assert np.all(inertia > 0.5 * g.mass.wheel_mass_kg * g.wheel_radius_m ** 2 * 100)
