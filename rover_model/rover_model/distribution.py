@@ -30,8 +30,10 @@ objectives, every one vectorised over leading batch dimensions:
     ``x_u`` violates (a single active constraint at the optimum is one of them, and a feasible one is the
     optimum, since the ellipse of lower cost touches its line on the side of ``x_u``); sides with provably
     no solution (below); the vertices of a violated constraint and another with non-negative KKT
-    multipliers. Candidates that coincide at a degenerate optimum are compared as in the enumeration, and a
-    side left over gets the full enumeration, so the result is that of the enumeration.
+    multipliers. The few candidates that could be taken instead of the point found (those coinciding with
+    it at a degenerate optimum and, with a wide tolerance, cheaper ones just outside the polygon) are
+    compared as in the enumeration, and a side left over gets the full enumeration, so the result is that
+    of the enumeration, whatever the tolerance.
 ``traction``
     Minimise the largest slip ratio ``max_i |T_i| / (mu_i N_i)`` (Iagnemma and Dubowsky's rough-terrain
     criterion). Each ratio is linear-fractional, so the objective is quasi-convex: the optimal set ``X*`` at the
@@ -102,7 +104,7 @@ FEASIBILITY_RTOL = 1e-9
 
 _NC = len(CONSTRAINT_NAMES)
 _CHUNK = 512                     # sides per vectorised block (bounds the memory of the candidate arrays)
-_POWER_CHUNK = 8192              # the same for the power and thesis objectives (their searches need little)
+_POWER_CHUNK = 16384             # the same for the power and thesis objectives (their searches need little)
 _PARALLEL = 1e-12                # |sin| of the angle between unit normals below which lines are parallel
 _NO_LINE = 1e-12                 # a row whose normal is shorter than this is a constant constraint
 _TRACTION_LINES = np.array([0, 1, 2, 3, 4, 5, 12, 13, 14])   # table 3-1 without the friction rows 7..12
@@ -1034,7 +1036,8 @@ def _power_optimum_fast(side: _Side, conflicts: bool = False):
     for col in range(2):
         lx, ly = _line_points(terms, ax, ay, c, line, sides2, _PAIRS[pair, col])
         with np.errstate(invalid="ignore"):
-            redo[two] |= cost2 - _power_at(side, sides2, lx, ly) <= (rho2[sides2] + 2.0 * cost_err[sides2]) * (1.0 + 1e-6)
+            gap = cost2 - _power_at(side, sides2, lx, ly)
+            redo[two] |= gap <= (rho2[sides2] + 2.0 * cost_err[sides2]) * (1.0 + 1e-6)
     if redo.any():
         # The minimisers on violated lines were all tested in step 2 (where not found, x_u was too).
         done = done[redo]
@@ -1068,10 +1071,11 @@ def _reach(side: _Side, terms, x, defining, number, cmax):
     For the quadratic cost ``f(y) - f(x) = g . (y - x) + (y - x)' Q (y - x)`` with ``g = grad f(x)``. With
     any ``l >= 0`` on the rows defining ``x`` (``number``: its candidate number) and ``r = g + sum l_k a_k``,
     ``g . (y - x) >= -sum l_k (tol + |a_k . x - c_k|) - |r| |y - x|`` for ``y`` meeting every row within
-    ``tol``. ``cmax`` is ``max_k |c_k|`` (b,). Both points are in the box of rows 1 to 4 widened by ``tol`` (``|y - x| <= D``, its diagonal),
-    where computed costs are within ``E`` of the exact ones, so a computed cost no more than that of ``x``
-    gives ``(y - x)' Q (y - x) <= 2 E + sum l_k (tol + |a_k . x - c_k|) + |r| D``. The multipliers are
-    the KKT ones of the defining rows (clipped at 0); rounding is bounded generously.
+    ``tol``. Both points are in the box of rows 1 to 4 widened by ``tol`` (``|y - x| <= D``, its
+    diagonal), where computed costs are within ``E`` of the exact ones, so a computed cost no more than
+    that of ``x`` gives ``(y - x)' Q (y - x) <= 2 E + sum l_k (tol + |a_k . x - c_k|) + |r| D``. The
+    multipliers are the KKT ones of the defining rows (clipped at 0); rounding is bounded generously.
+    ``cmax`` is ``max_k |c_k|`` (b,).
     """
     ax, ay, c, tol = side.ax, side.ay, side.c, side.tol
     q00, q01, q10, q11, p0, p1 = terms
@@ -1082,14 +1086,19 @@ def _reach(side: _Side, terms, x, defining, number, cmax):
     g_err = 8.0 * _EPS * (np.abs(q00 * x0) + np.abs(q01 * x1) + np.abs(p0) + np.abs(q10 * x0) + np.abs(q11 * x1)
                           + np.abs(p1))
     slack_err = 8.0 * _EPS * (np.abs(x0) + np.abs(x1) + cmax)
-    rx, ry, work = gx.copy(), gy.copy(), np.zeros(b)
+    b0 = np.maximum(c[:, 0], c[:, 1]) + tol                      # the box |T1| <= b0, |T2| <= b1
+    b1 = np.maximum(c[:, 2], c[:, 3]) + tol
+    # a_k . y - c_k <= tol + test_err for y in the box passing the test, |a_k . x - c_k| <= |computed| + err.
+    margin = tol + 8.0 * _EPS * (b0 + b1 + cmax) + slack_err
+    rx, ry, work, lam_sum = gx.copy(), gy.copy(), np.zeros(b), np.zeros(b)
     one = np.flatnonzero(defining == 1)
     k = number[one] - 1
     a0, a1 = ax[one, k], ay[one, k]
     lam = np.maximum(-(gx[one] * a0 + gy[one] * a1), 0.0)
     rx[one] += lam * a0
     ry[one] += lam * a1
-    work[one] = lam * (tol[one] + np.abs(x0[one] * a0 + x1[one] * a1 - c[one, k]) + slack_err[one])
+    work[one] = lam * (margin[one] + np.abs(x0[one] * a0 + x1[one] * a1 - c[one, k]))
+    lam_sum[one] = lam
     two = np.flatnonzero(defining == 2)
     j, k = _PAIRS[number[two] - 1 - _NC, 0], _PAIRS[number[two] - 1 - _NC, 1]
     aj0, aj1, ak0, ak1 = ax[two, j], ay[two, j], ax[two, k], ay[two, k]
@@ -1101,14 +1110,14 @@ def _reach(side: _Side, terms, x, defining, number, cmax):
     lam_k = np.where(np.isfinite(lam_k), lam_k, 0.0)
     rx[two] += lam_j * aj0 + lam_k * ak0
     ry[two] += lam_j * aj1 + lam_k * ak1
-    work[two] = (lam_j * (tol[two] + np.abs(x0[two] * aj0 + x1[two] * aj1 - c[two, j]) + slack_err[two])
-                 + lam_k * (tol[two] + np.abs(x0[two] * ak0 + x1[two] * ak1 - c[two, k]) + slack_err[two]))
-    b0 = np.maximum(c[:, 0], c[:, 1]) + tol
-    b1 = np.maximum(c[:, 2], c[:, 3]) + tol
+    work[two] = (lam_j * (margin[two] + np.abs(x0[two] * aj0 + x1[two] * aj1 - c[two, j]))
+                 + lam_k * (margin[two] + np.abs(x0[two] * ak0 + x1[two] * ak1 - c[two, k])))
+    lam_sum[two] = lam_j + lam_k
     e0, e1, f2, w = side.e_t[:, 2, 0], side.e_t[:, 2, 1], side.f_t[:, 2], side.w
     b3 = b0 * np.abs(e0) + b1 * np.abs(e1) + np.abs(f2)
     cost_err = 16.0 * _EPS * (w[:, 0] * b0 * b0 + w[:, 1] * b1 * b1 + w[:, 2] * b3 * b3)
-    residual = np.hypot(rx, ry) * (1.0 + 1e-9) + 2.0 * g_err + 8.0 * _EPS * (np.abs(gx) + np.abs(gy))
+    residual = (np.hypot(rx, ry) * (1.0 + 1e-9) + 2.0 * g_err
+                + 8.0 * _EPS * (np.abs(gx) + np.abs(gy) + 2.0 * lam_sum))
     rho2 = (2.0 * cost_err + work + residual * 2.0 * np.hypot(b0, b1)) * (1.0 + 1e-9)
     return rho2, slack_err, cost_err
 

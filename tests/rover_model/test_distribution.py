@@ -299,6 +299,8 @@ def degenerate_problems(kind, seed, n):
         rtol = 0.0 if kind.endswith("no tolerance, inside") else rtol
     elif kind == "motor weights, wide tolerance":
         weights, rtol = rng.uniform(0.2, 5.0, (n, 3)), 1e-6
+    elif kind == "tolerance of 5 %":
+        rtol = 0.05             # the enumeration often takes a cheaper candidate outside the polygon
     return internal_sides(side, fx, fz, my, mu, tau, weights, rtol)
 
 
@@ -309,7 +311,7 @@ def _slack_at(s, x):
 
 STAGED_CASES = ["random", "unconstrained on a friction line", "unconstrained on a saturation line",
                 "zero multiplier", "push at the limit, inside", "push at the limit, outside",
-                "push at the limit, no tolerance, inside", "motor weights, wide tolerance"]
+                "push at the limit, no tolerance, inside", "motor weights, wide tolerance", "tolerance of 5 %"]
 
 
 def case_seed(kind):
@@ -352,6 +354,9 @@ def test_degenerate_cases_are_degenerate():
     x, found, _ = _power_optimum(s, s.a, s.c, s.line)
     count = ((np.abs(_slack_at(s, x)) <= s.tol[:, None]) & found[:, None]).sum(axis=1)
     assert np.mean(count[found] >= 2) > 0.6          # the rest never reach a limit below 4 times the push
+    # With a wide tolerance the enumeration takes points outside the polygon.
+    s, x, found, _ = solve("tolerance of 5 %")
+    assert np.sum(found & np.any(_slack_at(s, x) > 1e-3 * s.tol[:, None], axis=1)) >= 20
 
 
 @pytest.mark.parametrize("path", ["vertex stage skipped", "linear program skipped", "no exact triple"])
