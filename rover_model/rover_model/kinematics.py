@@ -76,7 +76,7 @@ _TIE_M = 1e-12
 _TIE_RAD = 1e-12
 #: With ``contact="plane"``, a closure residual below this fraction of the wheel diameter is accepted when the
 #: iteration cycles between facets (the single-plane model has no exact solution there).
-PLANE_RESOLUTION_FRACTION = 1e-3
+PLANE_RESOLUTION_FRACTION = 2e-4
 #: Default closure tolerance of each contact model, m.
 DEFAULT_TOLERANCE_M = {"exact": 1e-9, "plane": 1e-7}
 
