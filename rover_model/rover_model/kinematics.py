@@ -943,7 +943,6 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
     iterations = np.zeros(n, dtype=np.int64)
     side_status = np.zeros(n, dtype=np.int64)
     active = status == 0
-    stalled_all = np.zeros(n, dtype=bool)
     solver = _SideSolver(terrain, sg, contact, z_lo, z_hi)
     plane_resolution = PLANE_RESOLUTION_FRACTION * 2.0 * r
     # Closure unknowns u = (left middle wheel abscissa, roll, right plane offset) and residuals
@@ -980,7 +979,6 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
         iterations[work] = np.where(act, it + 1, iterations[work])
         side_status[work] = np.where(act, sol.status.max(-1), side_status[work])
         done = (res < tol) | stalled | (side_status[work] != 0)
-        stalled_all[work] |= act & stalled & ~(res < tol)
         f_now = np.stack([e_a, e_b, e_eta], -1)
         u_now = np.stack([a_left[work], theta[work], d[work]], -1)
         j0 = np.zeros((work.size, 3, 3))

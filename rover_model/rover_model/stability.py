@@ -1232,7 +1232,6 @@ def _nominal_stability(geometry):
     cached = _NOMINAL_CACHE.get(geometry)
     if cached is not None:
         return cached
-    from .kinematics import WHEEL_NAMES  # noqa: F401  (order documented there)
     from .mass import rover_center_of_mass
 
     nom = geometry.nominal

@@ -41,7 +41,7 @@ from rover_model.distribution import (CONSTRAINT_NAMES, motor_power_weights, sli
                                       torque_saturation_ratio)
 from rover_model.errors import StaticsError
 from rover_model.geometry import RoverGeometry
-from rover_model.kinematics import WHEEL_NAMES, Posture, PostureBatch
+from rover_model.kinematics import Posture, PostureBatch
 from rover_model.mass import rover_center_of_mass
 from rover_model.motor import FSRL_MOTORS, MotorParams
 from rover_model.planar import PlanarSide
@@ -210,7 +210,7 @@ def _posture_arrays(posture):
 def _per_wheel(name: str, value, n: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     try:
-        arr = np.broadcast_to(arr, (n, 6)) if arr.ndim <= 1 else np.broadcast_to(arr, (n, 6))
+        arr = np.broadcast_to(arr, (n, 6))
     except ValueError:
         raise StaticsError(f"{name} must be a scalar, 6 values (wheel order) or (N, 6); got shape "
                            f"{np.shape(value)}") from None
@@ -479,8 +479,11 @@ def planar_response(geometry: RoverGeometry, posture, torques_nm, *, mu_static=0
     loads = side_loads(geometry, posture, wrench=wrench, gravity_m_s2=gravity_m_s2)
 
     def per_side(name, value):
-        v = np.asarray(value, dtype=float)
-        v = np.broadcast_to(v, (n, 6)) if v.ndim >= 1 and v.shape[-1] == 6 else np.broadcast_to(v, (n, 6))
+        try:
+            v = np.broadcast_to(np.asarray(value, dtype=float), (n, 6))
+        except ValueError:
+            raise StaticsError(f"{name} must be a scalar, 6 values (wheel order) or (N, 6); got shape "
+                               f"{np.shape(value)}") from None
         return v.reshape(n, 2, 3)
 
     inertia = None if wheel_inertia_kgm2 is None else per_side("wheel_inertia_kgm2", wheel_inertia_kgm2)
@@ -520,7 +523,3 @@ def path_energy(postures: PostureBatch, statics: StaticsResult, speed_m_s: float
     power = statics.power_w
     energy = float(np.sum((power[1:] + power[:-1]) / 2.0 * steps / v))
     return float(steps.sum()), energy
-
-
-def _wheel_name(k: int) -> str:
-    return WHEEL_NAMES[k]

@@ -33,14 +33,14 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from rover_model import terrain as terrain_mod
 from rover_model.errors import RoverModelError
 from rover_model.geometry import RoverGeometry, preset
-from rover_model.kinematics import PostureStatus, solve_posture_batch
+from rover_model.kinematics import solve_posture_batch
 from rover_model.motor import FSRL_MOTORS, MotorParams
 from rover_model.planar import PlanarSide, WheelState, planar_response
 from rover_model.stability import EARTH_GRAVITY_M_S2, stability_margin
@@ -286,8 +286,8 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
     else:
         raise RoverModelError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
     base.update(overrides)
-    return Task(name=overrides.pop("name", name) if "name" in overrides else name, terrain=t, geometry=g, **{
-        k: v for k, v in base.items() if k != "name"})
+    base.setdefault("name", name)
+    return Task(terrain=t, geometry=g, **base)
 
 
 def _holding_torques(task: Task) -> np.ndarray:
