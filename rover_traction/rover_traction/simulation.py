@@ -9,7 +9,8 @@ Each control period:
    start) and interpolated; so are the two sides' planar problems and body loads of 3.2 (weight at the centre of
    mass, transverse forces, body balance) and the stability margin of 3.5.1.
 2. **Motors** (5-1). The amplifiers are current sources: the commanded torque sets the current (saturated at the
-   rating); the output torque loses the viscous ``b w`` and the Coulomb ``tau_c sgn(w)`` friction of each motor.
+   rating, and, through the supply voltage, falling to zero at the rated 8 rpm in the direction of rotation); the
+   output torque loses the viscous ``b w`` and the Coulomb ``tau_c sgn(w)`` friction of each motor.
    At rest the Coulomb friction holds the rover (stiction) as long as the net force does not exceed it.
 3. **Contacts** (4.2). :func:`rover_model.planar.planar_response` gives each side's normal and traction forces and
    which wheels stick, slip (traction exactly ``mu_d N``) or lose contact. A wheel that slips keeps the dynamic
@@ -427,6 +428,7 @@ def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, contro
     tau_c = np.array([m.coulomb_friction_nm for m in task.motors]) * motor_scale
     visc = np.array([m.viscous_friction_nm_s_per_rad for m in task.motors]) * motor_scale
     i_max = np.array([m.max_current_a for m in task.motors])
+    omega_max = np.array([m.max_output_speed_rad_s for m in task.motors])
     resistance = np.array([m.resistance_ohm for m in task.motors])
     inertia = wheel_inertia_kgm2(g, task.motors)
     # Path table covering every trial's start and the goal with margin.
@@ -471,7 +473,10 @@ def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, contro
             next_sample += 1.0 / sensors.tach_rate_hz
         command = np.asarray(controller.step(WheelMeasurements(held, omega_d, time_s=time), dt), dtype=float)
         command = np.where(act[:, None], command, 0.0)
-        current = np.clip(command / k_out, -i_max, i_max)
+        # The supply voltage limits the speed (8 rpm at the output, 5.2.3): the torque the motor can add in the
+        # direction it turns falls linearly to zero at the rated speed.
+        envelope = np.where(command * omega > 0.0, np.clip(1.0 - np.abs(omega) / omega_max, 0.0, 1.0), 1.0)
+        current = np.clip(command / k_out, -i_max * envelope, i_max * envelope)
         tau_motor = k_out * current
         moving = np.abs(omega) > 1e-6
         # Turning wheels lose the viscous and Coulomb friction (5-1); at rest the Coulomb friction is a reserve
