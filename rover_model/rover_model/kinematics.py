@@ -79,6 +79,8 @@ _TIE_RAD = 1e-12
 PLANE_RESOLUTION_FRACTION = 2e-4
 #: Default closure tolerance of each contact model, m.
 DEFAULT_TOLERANCE_M = {"exact": 1e-9, "plane": 1e-7}
+#: Default number of poses solved together by each contact model.
+DEFAULT_CHUNK = {"exact": 2048, "plane": 8192}
 
 
 class PostureStatus(enum.IntEnum):
@@ -838,7 +840,7 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
     if tolerance_m is None:
         tolerance_m = DEFAULT_TOLERANCE_M[contact]
     if chunk_size is None:
-        chunk_size = 8192 if contact == "plane" else 2048
+        chunk_size = DEFAULT_CHUNK[contact]
     if int(chunk_size) < 1:
         raise PostureError(f"chunk_size must be a whole number >= 1; got {chunk_size!r}")
     chunk_size = int(chunk_size)
@@ -855,18 +857,22 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
     inverse = np.empty_like(order)
     inverse[order] = np.arange(order.size)
     fields = {name: np.concatenate([p[name] for p in parts])[inverse] for name in parts[0]}
+    state = fields.pop("_state")
     fallback = np.zeros(x.shape, dtype=bool)
     if contact == "plane":
         # Where the single-plane model has no consistent solution (it cycles between facets beyond its
-        # resolution), the exact contact model resolves the pose.
+        # resolution), the exact contact model resolves the pose, starting from where the plane model cycled.
         redo = np.nonzero(fields["status"] == PostureStatus.NOT_CONVERGED)[0]
-        if redo.size:
-            exact = solve_posture_batch(terrain, geometry, x[redo], y[redo], yaw[redo], contact="exact",
-                                        tolerance_m=tolerance_m, max_iterations=max_iterations,
-                                        chunk_size=chunk_size)
+        step = DEFAULT_CHUNK["exact"]
+        for i in range(0, redo.size, step):
+            idx = redo[i:i + step]
+            init = {"theta": state[idx, 0], "d": state[idx, 1], "a_left": state[idx, 2]}
+            exact = _solve_chunk(terrain, geometry, x[idx], y[idx], yaw[idx], "exact", tolerance_m, max_iterations,
+                                 init=init)
+            exact.pop("_state")
             for name in fields:
-                fields[name][redo] = getattr(exact, name)
-            fallback[redo] = True
+                fields[name][idx] = exact[name]
+            fallback[idx] = True
     return PostureBatch(x_m=x, y_m=y, yaw_rad=yaw, terrain_fingerprint=terrain.fingerprint, exact_fallback=fallback,
                         **fields)
 
@@ -915,7 +921,7 @@ def solve_posture(terrain: Terrain, geometry: RoverGeometry, x_m: float, y_m: fl
     return batch.posture(0)
 
 
-def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
+def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter, init=None) -> dict:
     n = x.shape[0]
     sg = _side_geometry(geometry)
     r = sg.r
@@ -927,11 +933,17 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
     xs = np.where(inside, x, terrain.x_min_m)
     ys = np.where(inside, y, terrain.y_min_m)
     cy, sy = np.cos(yaw), np.sin(yaw)
-    left_x = np.clip(xs - w * sy, terrain.x_min_m, terrain.x_max_m)
-    left_y = np.clip(ys + w * cy, terrain.y_min_m, terrain.y_max_m)
-    z_r = terrain.height(xs, ys)
-    z_l = terrain.height(left_x, left_y)
-    theta = np.arctan2(z_l - z_r, w)                            # 2-17 (REP 103 sign)
+    # Roll estimate (2-17) from the ground under the flat-ground footprint of each side's three wheels.
+    nom = geometry.nominal
+    along = np.array([nom.rear_axle_m[0], 0.0, nom.front_axle_m[0]])
+    fx = xs[:, None] + along * cy[:, None]
+    fy = ys[:, None] + along * sy[:, None]
+    clip_x = (terrain.x_min_m, terrain.x_max_m)
+    clip_y = (terrain.y_min_m, terrain.y_max_m)
+    z_side_r = terrain.height(np.clip(fx, *clip_x), np.clip(fy, *clip_y))
+    z_side_l = terrain.height(np.clip(fx - w * sy[:, None], *clip_x), np.clip(fy + w * cy[:, None], *clip_y))
+    z_r = z_side_r[:, 1]
+    theta = np.arctan2(z_side_l.mean(1) - z_side_r.mean(1), w)   # 2-17 (REP 103 sign)
     heights = terrain.heights_m
     z_lo, z_hi = float(heights.min()) - 1e-9, float(heights.max()) + 1e-9
     a_in = xs * cy + ys * sy
@@ -939,6 +951,11 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
     # Plane offset of the right side from the centre's height guess z_r + r.
     d = eta_in * np.cos(theta) + (z_r + r) * np.sin(theta)
     a_left = a_in.copy()
+    if init is not None:
+        # Warm start (roll, right plane offset, left middle wheel abscissa) where finite.
+        for name, arr in (("theta", theta), ("d", d), ("a_left", a_left)):
+            good = np.isfinite(init[name])
+            arr[good] = init[name][good]
     residual = np.full(n, np.inf)
     iterations = np.zeros(n, dtype=np.int64)
     side_status = np.zeros(n, dtype=np.int64)
@@ -1017,7 +1034,9 @@ def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter) -> dict:
     status = np.where((status != 0) & nominal_off, PostureStatus.OFF_MAP, status)
     limit = max(tol, plane_resolution) if contact == "plane" else tol
     status = np.where((status == 0) & ~(residual <= limit), PostureStatus.NOT_CONVERGED, status)
-    return _assemble(terrain, geometry, sg, x, y, yaw, theta, d, sol, status, residual, iterations)
+    out = _assemble(terrain, geometry, sg, x, y, yaw, theta, d, sol, status, residual, iterations)
+    out["_state"] = np.stack([theta, d, sol.ma[:, 1]], -1)       # the closure unknowns, for warm starts
+    return out
 
 
 def _solve3(m, f):

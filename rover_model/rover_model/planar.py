@@ -84,6 +84,7 @@ from __future__ import annotations
 
 import enum
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,6 +99,8 @@ __all__ = [
     "equilibrium_matrices",
     "affine_solution",
     "planar_response",
+    "SideResponse",
+    "planar_response_one",
     "lever_arms_m",
 ]
 
@@ -803,3 +806,412 @@ def planar_response(side: PlanarSide, torques_nm, force_z_n, moment_y_nm, *, mu_
         consistent=consistent.reshape(shape),
         n_consistent=n_consistent.reshape(shape) if count_consistent else None,
     )
+
+
+# ---------------------------------------------------------------------------------------------------- one side, fast
+@dataclass(frozen=True, slots=True)
+class SideResponse:
+    """Quasi-static response of one side to given wheel torques, from :func:`planar_response_one`.
+
+    The fields are those of :class:`PlanarResponse` for a single side, as plain Python floats and tuples
+    (rear, middle, front).
+
+    Attributes
+    ----------
+    normal_forces_n : tuple of 3 float
+        ``N_1..N_3``, N (zero on lifted wheels).
+    traction_forces_n : tuple of 3 float
+        ``T_1..T_3``, N: ``tau / r`` sticking, ``+-mu_d N`` slipping, zero lifted.
+    body_force_x_n : float
+        Force along x'' the body applies to the rocker to hold the side, N.
+    wheel_states : tuple of 3 WheelState
+        States of the wheels; pass them back as ``hint`` at the next step.
+    wheel_angular_acceleration_rad_s2 : tuple of 3 float or None
+        ``(tau - r T) / I`` for slipping and lifted wheels, zero for sticking ones (4-5); None without inertia.
+    unbalanced_moment_nm : tuple of 2 float
+        Net moment about +y'' on the rocker and on the bogie, about the bogie pivot, N m.
+    consistent : bool
+        The returned states satisfy every consistency condition (module docstring).
+    """
+
+    normal_forces_n: tuple[float, float, float]
+    traction_forces_n: tuple[float, float, float]
+    body_force_x_n: float
+    wheel_states: tuple[WheelState, WheelState, WheelState]
+    wheel_angular_acceleration_rad_s2: tuple[float, float, float] | None
+    unbalanced_moment_nm: tuple[float, float]
+    consistent: bool
+
+
+def _scalar_plans():
+    """Per state combination, in order of preference, what :func:`planar_response_one` solves and checks.
+
+    Returns ``(plans, specs, rank)``: ``plans[k] = (combo, states, solve_id, checks, slips)`` with ``checks``
+    a tuple of ``(wheel, state, id, position)`` (for a lifted wheel, ``id`` is the solve of its hypothesis and
+    ``position`` the wheel's place in it; otherwise ``position`` is its place in the combination's contact
+    set); ``slips`` the ``(wheel, state)`` pairs of the slipping wheels; ``specs[id] = (rows, contact, laws,
+    sticking)`` with ``sticking`` the wheels whose traction is ``tau / r``; ``rank[combo]`` the position of a
+    combination (index into ``_STATE_COMBOS``) in ``plans``.
+    """
+    ids, specs = {}, []
+
+    def solve_id(contact, laws):
+        key = (contact, laws)
+        if key not in ids:
+            ids[key] = len(specs)
+            specs.append((_kept_rows(contact), contact, laws,
+                          tuple(i for i, law in zip(contact, laws) if law == _STICK)))
+        return ids[key]
+
+    plans, rank = [], {}
+    for combos, _, plan in _GROUPS:
+        for combo, (contact, laws, checks) in zip(combos, plan):
+            sid = solve_id(contact, laws) if contact else None
+            rows = []
+            for i, s, hyp_key, hyp_pos in checks:
+                if s == _LIFTED:
+                    rows.append((i, s, solve_id(*hyp_key), hyp_pos))
+                else:
+                    rows.append((i, s, sid, contact.index(i)))
+            states = tuple(WheelState(int(v)) for v in _STATE_COMBOS[combo])
+            slips = tuple((i, int(s)) for i, s in enumerate(states) if s in (_SLIP_FORWARD, _SLIP_BACKWARD))
+            rank[combo] = len(plans)
+            plans.append((combo, states, sid, tuple(rows), slips))
+    return tuple(plans), tuple(specs), rank
+
+
+_PLANS, _SPECS, _RANK = _scalar_plans()
+_ONE_LAMBDA = (0.0, 1.0, -1.0, 0.0)
+
+
+def _floats(name: str, value, n: int) -> tuple[float, ...]:
+    """``value`` as ``n`` floats (the slow path that names a wrong argument)."""
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise StaticsError(f"{name} must be a sequence of {n} numbers; got {value!r}") from exc
+    if len(out) != n:
+        raise StaticsError(f"{name} must hold {n} numbers; got {len(out)}")
+    return out
+
+
+def _per_wheel_floats(name: str, value) -> tuple[float, float, float]:
+    """A scalar or a sequence of 1 or 3 numbers as three floats, one per wheel."""
+    try:
+        v = float(value)
+        return v, v, v
+    except TypeError:
+        pass
+    except ValueError as exc:
+        raise StaticsError(f"{name} must be a number or a sequence of 1 or 3 numbers; got {value!r}") from exc
+    try:
+        seq = tuple(float(x) for x in value)
+    except (TypeError, ValueError) as exc:
+        raise StaticsError(f"{name} must be a number or a sequence of 1 or 3 numbers; got {value!r}") from exc
+    if len(seq) == 1:
+        return seq[0], seq[0], seq[0]
+    if len(seq) != 3:
+        raise StaticsError(f"{name} must be a number or a sequence of 1 or 3 numbers; got {len(seq)} numbers")
+    return seq
+
+
+def _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius_m, torques_nm, force_z_n,
+                     moment_y_nm):
+    """Check the geometry and loads of :func:`planar_response_one` and return them as 19 floats."""
+    try:
+        (p1x, p1z), (p2x, p2z), (p3x, p3z) = points_m
+        a1, a2, a3 = angles_rad
+        qx, qz = bogie_pivot_m
+        rx, rz = rocker_pivot_m
+        t1, t2, t3 = torques_nm
+        values = (float(p1x), float(p1z), float(p2x), float(p2z), float(p3x), float(p3z), float(a1),
+                  float(a2), float(a3), float(qx), float(qz), float(rx), float(rz), float(radius_m),
+                  float(t1), float(t2), float(t3), float(force_z_n), float(moment_y_nm))
+    except (TypeError, ValueError):
+        values = None
+    if values is None or not math.isfinite(math.fsum(values)):
+        # Slow path: name what is wrong (a huge but finite sum that overflows passes through).
+        try:
+            rows = [tuple(row) for row in points_m]
+        except TypeError as exc:
+            raise StaticsError(f"points_m must be three (x, z) pairs; got {points_m!r}") from exc
+        if len(rows) != 3:
+            raise StaticsError(f"points_m must be three (x, z) pairs; got {len(rows)} rows")
+        named = [(f"points_m[{k}]", _floats(f"points_m[{k}]", row, 2)) for k, row in enumerate(rows)]
+        named += [("angles_rad", _floats("angles_rad", angles_rad, 3)),
+                  ("bogie_pivot_m", _floats("bogie_pivot_m", bogie_pivot_m, 2)),
+                  ("rocker_pivot_m", _floats("rocker_pivot_m", rocker_pivot_m, 2))]
+        for name, value in (("radius_m", radius_m), ("torques_nm", None), ("force_z_n", force_z_n),
+                            ("moment_y_nm", moment_y_nm)):
+            if value is None:
+                named.append((name, _floats(name, torques_nm, 3)))
+                continue
+            try:
+                named.append((name, (float(value),)))
+            except (TypeError, ValueError) as exc:
+                raise StaticsError(f"{name} must be a number; got {value!r}") from exc
+        for name, vals in named:
+            if not all(math.isfinite(v) for v in vals):
+                raise StaticsError(f"{name} must be finite; it holds NaN or infinite values")
+        values = tuple(v for _, vals in named for v in vals)
+    if not values[13] > 0.0:
+        raise StaticsError(f"radius_m must be > 0; got {values[13]!r}")
+    return values
+
+
+def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius_m, torques_nm, force_z_n,
+                        moment_y_nm, mu_static, mu_dynamic, wheel_inertia_kgm2=None, hint=None, *,
+                        rtol: float = CONSISTENCY_RTOL) -> SideResponse:
+    """:func:`planar_response` for one side, in plain Python floats (a fast path for single-rover loops).
+
+    Gives the same answer as :func:`planar_response` on the same side (same equations, consistency tests,
+    tolerances and order of preference; the arithmetic follows it operation for operation), at a fraction of
+    its per-call cost: the per-side coefficients are formed once, each state combination's system (at most
+    3 x 3) is solved by Cramer's rule in scalars, a solve shared by several combinations is done once, and a
+    combination whose slip opposes its wheel's torque by more than the tolerance is skipped, since it cannot be
+    consistent. When no combination is consistent, every one is evaluated for the least-violation answer.
+
+    Parameters
+    ----------
+    points_m : sequence of 3 (x, z) pairs
+        Rear, middle and front contact points ``p_i`` in the side plane, m.
+    angles_rad : sequence of 3 float
+        Ground angles ``a_i`` under the wheels, rad.
+    bogie_pivot_m, rocker_pivot_m : sequence of 2 float
+        Rocker-bogie joint ``q`` and rocker-body joint ``p_r`` (x'', z''), m.
+    radius_m : float
+        Wheel radius, m (> 0).
+    torques_nm : sequence of 3 float
+        Wheel torques, N m (positive drives forward).
+    force_z_n, moment_y_nm : float
+        Body load on the rocker: force along z'' (negative under gravity), N, and moment about +y'', N m.
+    mu_static, mu_dynamic : float or sequence of 1 or 3 float
+        Static and kinetic friction coefficients, ``0 <= mu_dynamic <= mu_static``.
+    wheel_inertia_kgm2 : float or sequence of 1 or 3 float, optional
+        Wheel inertias about their axles, kg m^2 (> 0), for the angular accelerations.
+    hint : sequence of 3 WheelState (or int), optional
+        A guess of the states, typically the previous step's ``wheel_states``: that combination is examined
+        first, then only those preferred to it if it is consistent, else the rest in order. The answer does
+        not depend on the hint; it saves work when the hint is right and the answer is rare in the order of
+        preference (slipping or lifted wheels). Default: the order of preference (all wheels sticking first).
+    rtol : float, optional
+        Consistency tolerance relative to the side's force scale, as in :func:`planar_response`.
+
+    Returns
+    -------
+    SideResponse
+
+    Raises
+    ------
+    StaticsError
+        For wrong shapes, non-numbers or non-finite values, a non-positive radius or inertia, negative friction
+        coefficients, ``mu_dynamic > mu_static``, a bad ``rtol`` or a ``hint`` that is not three wheel states.
+    """
+    (p1x, p1z, p2x, p2z, p3x, p3z, a1, a2, a3, qx, qz, rx, rz, radius, tau1, tau2, tau3, fz, my) = \
+        _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius_m, torques_nm, force_z_n,
+                         moment_y_nm)
+    ms1, ms2, ms3 = _per_wheel_floats("mu_static", mu_static)
+    md1, md2, md3 = _per_wheel_floats("mu_dynamic", mu_dynamic)
+    mu_s = (ms1, ms2, ms3)
+    mu_d = (md1, md2, md3)
+    if not all(math.isfinite(v) for v in mu_s + mu_d):
+        raise StaticsError("friction coefficients must be finite")
+    if md1 < 0.0 or md2 < 0.0 or md3 < 0.0 or ms1 < 0.0 or ms2 < 0.0 or ms3 < 0.0:
+        raise StaticsError("friction coefficients must be >= 0")
+    if md1 > ms1 or md2 > ms2 or md3 > ms3:
+        raise StaticsError("mu_dynamic must not exceed mu_static (kinetic friction is at most static friction)")
+    inertia = None
+    if wheel_inertia_kgm2 is not None:
+        inertia = _per_wheel_floats("wheel_inertia_kgm2", wheel_inertia_kgm2)
+        if not all(math.isfinite(v) for v in inertia):
+            raise StaticsError("wheel_inertia_kgm2 must be finite")
+        if not (inertia[0] > 0.0 and inertia[1] > 0.0 and inertia[2] > 0.0):
+            raise StaticsError("wheel_inertia_kgm2 must be > 0")
+    if not (math.isfinite(rtol) and rtol >= 0.0):
+        raise StaticsError(f"rtol must be a finite number >= 0; got {rtol!r}")
+    first = None
+    if hint is not None:
+        try:
+            h1, h2, h3 = hint
+            h1, h2, h3 = int(h1), int(h2), int(h3)
+        except (TypeError, ValueError) as exc:
+            raise StaticsError(f"hint must be three wheel states (WheelState values 0 to 3); got {hint!r}") from exc
+        if not (0 <= h1 <= 3 and 0 <= h2 <= 3 and 0 <= h3 <= 3):
+            raise StaticsError(f"hint must be three wheel states (WheelState values 0 to 3); got {hint!r}")
+        first = _RANK[16 * h1 + 4 * h2 + h3]
+
+    # Geometry (as _Lever and PlanarSide do it).
+    s1, s2, s3 = math.sin(a1), math.sin(a2), math.sin(a3)
+    c1, c2, c3 = math.cos(a1), math.cos(a2), math.cos(a3)
+    u1x, u1z, u2x, u2z, u3x, u3z = p1x - qx, p1z - qz, p2x - qx, p2z - qz, p3x - qx, p3z - qz
+    wx, wz = rx - qx, rz - qz
+    length = max(math.sqrt(u1x * u1x + u1z * u1z), math.sqrt(u2x * u2x + u2z * u2z),
+                 math.sqrt(u3x * u3x + u3z * u3z))
+    length = max(length, math.sqrt(wx * wx + wz * wz))
+    ns1, ns2, ns3 = -s1, -s2, -s3                          # x'' components of the normals
+    # Reduced balances kN N + kT T = r0 (rows: z'' force, rocker moment, bogie moment), columns per wheel.
+    kn = ((c1, wz * ns1 + (u1x * c1 - u1z * ns1), 0.0),
+          (c2, wz * ns2, u2x * c2 - u2z * ns2),
+          (c3, wz * ns3, u3x * c3 - u3z * ns3))
+    kt = ((s1, wz * c1 + (u1x * s1 - u1z * c1), 0.0),
+          (s2, wz * c2, u2x * s2 - u2z * c2),
+          (s3, wz * c3, u3x * s3 - u3z * c3))
+    r0 = (-fz, my - wx * fz, 0.0)
+    ts = (tau1 / radius, tau2 / radius, tau3 / radius)
+    scale = max(abs(fz), abs(my) / max(length, _TINY), max(abs(ts[0]), abs(ts[1]), abs(ts[2])))
+    eps = rtol * max(scale, _TINY)
+    # Columns of the systems per wheel and law (stick, slip+, slip-, no traction) and stick right-hand sides.
+    cols = []
+    stick_rhs = []
+    for i in range(3):
+        n0, n1, n2 = kn[i]
+        t0, t1, t2 = kt[i]
+        m = mu_d[i]
+        g0, g1, g2 = m * t0, m * t1, m * t2
+        base = (n0, n1, n2)
+        cols.append((base, (n0 + g0, n1 + g1, n2 + g2), (n0 - g0, n1 - g1, n2 - g2), base))
+        t = ts[i]
+        stick_rhs.append((t0 * t, t1 * t, t2 * t))
+    # A slip against the torque (beyond the tolerance) cannot be consistent (its violation is at least
+    # |tau / r| / (1 + mu_d) whatever N is): such combinations are skipped.
+    forbidden = []
+    for i in range(3):
+        bound = (1.0 + mu_d[i]) * eps * 1.000001
+        if ts[i] > bound:
+            forbidden.append((i, _SLIP_BACKWARD))
+        elif ts[i] < -bound:
+            forbidden.append((i, _SLIP_FORWARD))
+
+    cache = [0] * len(_SPECS)                              # 0: not solved; None: ill-posed; else a tuple
+
+    def solve(sid):
+        rows, contact, laws, sticking = _SPECS[sid]
+        m = len(contact)
+        rhs = [r0[e] for e in rows]
+        for i in sticking:
+            si = stick_rhs[i]
+            for a, e in enumerate(rows):
+                rhs[a] -= si[e]
+        if m == 3:
+            k00, k10, k20 = cols[0][laws[0]]
+            k01, k11, k21 = cols[1][laws[1]]
+            k02, k12, k22 = cols[2][laws[2]]
+            b0, b1, b2 = rhs
+            d0 = k11 * k22 - k12 * k21
+            d1 = k12 * k20 - k10 * k22
+            d2 = k10 * k21 - k11 * k20
+            det = k00 * d0 + k01 * d1 + k02 * d2
+            size = (math.sqrt(k00 * k00 + k10 * k10 + k20 * k20) * math.sqrt(k01 * k01 + k11 * k11 + k21 * k21)
+                    * math.sqrt(k02 * k02 + k12 * k12 + k22 * k22))
+            if not abs(det) > 1e-12 * size:
+                out = None
+            else:
+                out = ((b0 * d0 + k01 * (k12 * b2 - b1 * k22) + k02 * (b1 * k21 - k11 * b2)) / det,
+                       (k00 * (b1 * k22 - k12 * b2) + b0 * d1 + k02 * (k10 * b2 - b1 * k20)) / det,
+                       (k00 * (k11 * b2 - b1 * k21) + k01 * (b1 * k20 - k10 * b2) + b0 * d2) / det)
+        elif m == 2:
+            e0, e1 = rows
+            ca, cb = cols[contact[0]][laws[0]], cols[contact[1]][laws[1]]
+            k00, k10, k01, k11 = ca[e0], ca[e1], cb[e0], cb[e1]
+            b0, b1 = rhs
+            det = k00 * k11 - k01 * k10
+            size = math.sqrt(k00 * k00 + k10 * k10) * math.sqrt(k01 * k01 + k11 * k11)
+            if not abs(det) > 1e-12 * size:
+                out = None
+            else:
+                out = ((b0 * k11 - k01 * b1) / det, (k00 * b1 - b0 * k10) / det)
+        else:
+            det = cols[contact[0]][laws[0]][rows[0]]
+            if not abs(det) > 1e-12 * math.sqrt(det * det):
+                out = None
+            else:
+                out = (rhs[0] / det,)
+        cache[sid] = out
+        return out
+
+    def violations(plan, stop):
+        """Per-wheel violations of a plan (``stop``: return None at the first one above ``eps``)."""
+        combo, states, sid, checks, slips = plan
+        x = None
+        if sid is not None:
+            x = cache[sid]
+            if x == 0:
+                x = solve(sid)
+            if x is None:
+                return None if stop else (math.inf, math.inf, math.inf)
+        out = []
+        for i, s, cid, pos in checks:
+            if s == _LIFTED:
+                xh = cache[cid]
+                if xh == 0:
+                    xh = solve(cid)
+                v = math.inf if xh is None else xh[pos]
+            else:
+                n = x[pos]
+                if s == _STICK:
+                    v = max(abs(ts[i]) - mu_s[i] * n, -n)
+                elif s == _SLIP_FORWARD:
+                    v = max(-n, mu_d[i] * n - ts[i])
+                else:
+                    v = max(-n, mu_d[i] * n + ts[i])
+            if v < 0.0:
+                v = 0.0
+            if stop and not v <= eps:
+                return None
+            out.append(v)
+        return out
+
+    def allowed(plan):
+        slips = plan[4]
+        return not slips or not forbidden or all(f not in slips for f in forbidden)
+
+    chosen = None
+    if first is not None and allowed(_PLANS[first]) and violations(_PLANS[first], True) is not None:
+        chosen = first
+        for k in range(first):
+            plan = _PLANS[k]
+            if allowed(plan) and violations(plan, True) is not None:
+                chosen = k
+                break
+    else:
+        for k, plan in enumerate(_PLANS):
+            if k != first and allowed(plan) and violations(plan, True) is not None:
+                chosen = k
+                break
+    consistent = chosen is not None
+    if not consistent:                                     # least total violation, first in preference order
+        best = math.inf
+        for k, plan in enumerate(_PLANS):
+            v = violations(plan, False)
+            total = min(v[0], 1e300) + min(v[1], 1e300) + min(v[2], 1e300)
+            if total < best:
+                best, chosen = total, k
+    combo, states, sid, checks, slips = _PLANS[chosen]
+    x = cache[sid] if sid is not None else None
+    normal = [0.0, 0.0, 0.0]
+    if x:
+        for i, s, cid, pos in checks:
+            if s != _LIFTED:
+                normal[i] = x[pos]
+    traction = [0.0, 0.0, 0.0]
+    for i in range(3):
+        s = states[i]
+        if s == _STICK:
+            traction[i] = ts[i]
+        elif s == _SLIP_FORWARD:
+            traction[i] = mu_d[i] * normal[i]
+        elif s == _SLIP_BACKWARD:
+            traction[i] = -mu_d[i] * normal[i]
+    (f1, f2, f3), (n1, n2, n3) = traction, normal
+    f1x, f1z = f1 * c1 + n1 * ns1, f1 * s1 + n1 * c1
+    f2x, f2z = f2 * c2 + n2 * ns2, f2 * s2 + n2 * c2
+    f3x, f3z = f3 * c3 + n3 * ns3, f3 * s3 + n3 * c3
+    fx = -(f1x + f2x + f3x)
+    rocker_ccw = (u1x * f1z - u1z * f1x) + (wx * fz - wz * fx) - my
+    bogie_ccw = (u2x * f2z - u2z * f2x) + (u3x * f3z - u3z * f3x)
+    accel = None
+    if inertia is not None:
+        taus = (tau1, tau2, tau3)
+        accel = tuple(0.0 if states[i] == _STICK else (taus[i] - radius * traction[i]) / inertia[i]
+                      for i in range(3))
+    return SideResponse((n1, n2, n3), (f1, f2, f3), fx, states, accel, (-rocker_ccw, -bogie_ccw), consistent)
