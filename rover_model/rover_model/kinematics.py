@@ -27,14 +27,16 @@ contact models are offered:
 
 * ``contact="exact"`` (default): every facet under a circle is considered, so a wheel rests on the highest local
   plane or edge it meets and never sinks into a neighbouring facet (the base of a step, a bump beside the contact).
-* ``contact="plane"``: the thesis's single local plane per circle: the plane of the facet under the circle's
-  lowest point, found by a short facet walk. It is several times faster (a planner's mode); it is exact on uniform
+* ``contact="plane"``: the thesis's single local plane per circle (2-5 to 2-7): the plane of the facet under the
+  point one radius below the circle's centre. It is many times faster (a planner's mode); it is exact on uniform
   slopes and facet interiors, and where the ground bends under a wheel it may leave the rim slightly inside a
   neighbouring facet (the thesis's accepted approximation for ground whose "characteristic length is larger than
-  the rover's", 2.4.6).
+  the rover's", 2.4.6). Its wheel heights jump where a centre crosses a facet edge, so the closure may cycle
+  between two facets with no exact solution: it is then accepted within ``PLANE_RESOLUTION_FRACTION`` of the
+  wheel diameter, and beyond that the pose is solved by the exact model (``PostureBatch.exact_fallback``).
 
-Solving method (2.4.6). As in the thesis, the roll is first estimated from the ground under the two middle wheels
-(2-17); the right middle wheel is lowered onto the ground (2-9); the bogie is turned about the middle wheel until
+Solving method (2.4.6). As in the thesis, the roll is first estimated from the ground under the two sides
+(2-17, here the mean height under each side's three wheels); the right middle wheel is lowered onto the ground (2-9); the bogie is turned about the middle wheel until
 the front wheel touches (2-10), then the rocker about the bogie pivot until the rear wheel touches (2-11); the left
 side is solved the same way from its middle wheel. Each of these one-dimensional searches is done in closed form:
 for a circle moving on a line or turning about a point, the first contact with each polyline segment or vertex is
@@ -42,8 +44,9 @@ the root of a sinusoid, and the earliest one over all features is the contact, s
 (the property the thesis sought with bisection) and exact to rounding. The two sides' rocker-body pivots must then
 coincide (the body is rigid): their mismatch along z'' is removed by the roll correction of 2-18, their mismatch
 along x'' by sliding the left middle wheel, and the right middle wheel's horizontal position is kept on the asked
-point; these corrections are iterated (secant steps on the roll) until every closure residual is below
-``tolerance_m``. ``residual_m`` reports the largest one.
+point; these three corrections are iterated together (Broyden's method from the Jacobian estimate that the
+thesis's correction and a rigid slide imply) until every closure residual is below ``tolerance_m``.
+``residual_m`` reports the largest one.
 
 Wheel order everywhere: rear right, middle right, front right, rear left, middle left, front left.
 Pivot order: right rocker-body pivot, right bogie pivot, left rocker-body pivot, left bogie pivot.
