@@ -2,7 +2,8 @@
 
 Prints the time to distribute the torques of 30,000 random sides with the exact ``power`` and ``traction``
 objectives and with the thesis's heuristic, how often and by how much the heuristic misses the power optimum
-on the feasible ones, the time of :func:`rover_model.planar.planar_response` on 10,000 sides, and the time of
+on the feasible ones, the time of :func:`rover_model.planar.planar_response` on 10,000 sides and of its scalar
+path :func:`rover_model.planar.planar_response_one` per side (cold, and warm-started with the answer), and the time of
 the ``power`` objective on 60,000 sides (30,000 rover poses, two sides each) against its budget of 0.4 s on
 one core.
 
@@ -27,7 +28,7 @@ import time
 import numpy as np
 
 from rover_model.distribution import torque_distribution
-from rover_model.planar import PlanarSide, planar_response
+from rover_model.planar import PlanarSide, planar_response, planar_response_one
 
 
 def random_problems(rng: np.random.Generator, n: int):
@@ -101,6 +102,27 @@ def run(n_sides: int = 30000, seed: int = 1, n_response: int = 10000, repeat: in
     out["time_response_s"], response = _timed(planar_response, sub, torques, fz[:k], my[:k], mu_static=0.6,
                                               mu_dynamic=0.5, repeat=repeat)
     out["response_consistent_fraction"] = float(response.consistent.mean())
+    # The scalar path on the same sides, one call per side: cold, then warm-started with the answer as hint.
+    args = [(sub.contact_points_m[j].tolist(), sub.contact_angles_rad[j].tolist(), sub.bogie_pivot_m[j].tolist(),
+             sub.rocker_pivot_m[j].tolist(), float(sub.wheel_radius_m[j]), torques[j].tolist(), float(fz[j]),
+             float(my[j])) for j in range(k)]
+    hints = response.wheel_states.tolist()
+
+    def scalar_path(use_hints):
+        return [planar_response_one(*a, 0.6, 0.5, hint=h if use_hints else None) for a, h in zip(args, hints)]
+
+    out["time_response_one_cold_s"], cold = _timed(scalar_path, False, repeat=repeat)
+    out["time_response_one_warm_s"], warm = _timed(scalar_path, True, repeat=repeat)
+    out["response_one_agrees"] = bool(
+        np.array_equal([o.wheel_states for o in cold], response.wheel_states)
+        and np.array_equal([o.wheel_states for o in warm], response.wheel_states)
+        and np.allclose([o.normal_forces_n for o in cold], response.normal_forces_n, rtol=1e-9,
+                        atol=1e-9 * np.abs(fz[:k]).max()))
+    one = sub.select(0)
+    out["time_response_single_s"], _ = _timed(lambda: [planar_response(one, torques[0], fz[0], my[0], mu_static=0.6,
+                                                                       mu_dynamic=0.5) for _ in range(200)],
+                                              repeat=repeat)
+    out["time_response_single_s"] /= 200
     out["response_all_stick_fraction"] = float(np.all(response.wheel_states == 0, axis=-1).mean())
     # The budgeted run: power objective on target_sides sides.
     side, fx, fz, my, mu, tau = random_problems(rng, target_sides)
@@ -136,6 +158,9 @@ def main(argv=None) -> int:
     print(f"planar response (4.2), {k} sides: {r['time_response_s']:.3f} s "
           f"({1e6 * r['time_response_s'] / k:.1f} us per side; {100 * r['response_consistent_fraction']:.2f} % "
           f"consistent, {100 * r['response_all_stick_fraction']:.1f} % all wheels sticking)")
+    print(f"  scalar path (planar_response_one), per side: {1e6 * r['time_response_one_cold_s'] / k:.1f} us cold, "
+          f"{1e6 * r['time_response_one_warm_s'] / k:.1f} us warm (hint = answer); planar_response on one side "
+          f"{1e6 * r['time_response_single_s']:.0f} us; same answers: {r['response_one_agrees']}")
     m, t = r["target_sides"], r["time_power_target_s"]
     print(f"power objective, {m} sides ({m // 2} poses x 2 sides, {100 * r['target_feasible_fraction']:.1f} % "
           f"feasible): {t:.3f} s ({1e6 * t / m:.1f} us per side), {r['power_target_ratio']:.2f} x the "

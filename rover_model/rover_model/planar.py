@@ -846,12 +846,12 @@ class SideResponse:
 def _scalar_plans():
     """Per state combination, in order of preference, what :func:`planar_response_one` solves and checks.
 
-    Returns ``(plans, specs, rank)``: ``plans[k] = (combo, states, solve_id, checks, slips)`` with ``checks``
+    Returns ``(plans, specs, rank)``: ``plans[k] = (combo, states, solve_id, checks, mask)`` with ``checks``
     a tuple of ``(wheel, state, id, position)`` (for a lifted wheel, ``id`` is the solve of its hypothesis and
     ``position`` the wheel's place in it; otherwise ``position`` is its place in the combination's contact
-    set); ``slips`` the ``(wheel, state)`` pairs of the slipping wheels; ``specs[id] = (rows, contact, laws,
-    sticking)`` with ``sticking`` the wheels whose traction is ``tau / r``; ``rank[combo]`` the position of a
-    combination (index into ``_STATE_COMBOS``) in ``plans``.
+    set); ``mask`` has bit ``2 i`` set when wheel ``i`` slips forward, ``2 i + 1`` backward;
+    ``specs[id] = (rows, contact, laws, sticking)`` with ``sticking`` the wheels whose traction is ``tau / r``;
+    ``rank[combo]`` the position of a combination (index into ``_STATE_COMBOS``) in ``plans``.
     """
     ids, specs = {}, []
 
@@ -874,14 +874,14 @@ def _scalar_plans():
                 else:
                     rows.append((i, s, sid, contact.index(i)))
             states = tuple(WheelState(int(v)) for v in _STATE_COMBOS[combo])
-            slips = tuple((i, int(s)) for i, s in enumerate(states) if s in (_SLIP_FORWARD, _SLIP_BACKWARD))
+            mask = sum(1 << (2 * i + (s == _SLIP_BACKWARD)) for i, s in enumerate(states)
+                       if s in (_SLIP_FORWARD, _SLIP_BACKWARD))
             rank[combo] = len(plans)
-            plans.append((combo, states, sid, tuple(rows), slips))
+            plans.append((combo, states, sid, tuple(rows), mask))
     return tuple(plans), tuple(specs), rank
 
 
 _PLANS, _SPECS, _RANK = _scalar_plans()
-_ONE_LAMBDA = (0.0, 1.0, -1.0, 0.0)
 
 
 def _floats(name: str, value, n: int) -> tuple[float, ...]:
@@ -941,10 +941,10 @@ def _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius
         named += [("angles_rad", _floats("angles_rad", angles_rad, 3)),
                   ("bogie_pivot_m", _floats("bogie_pivot_m", bogie_pivot_m, 2)),
                   ("rocker_pivot_m", _floats("rocker_pivot_m", rocker_pivot_m, 2))]
-        for name, value in (("radius_m", radius_m), ("torques_nm", None), ("force_z_n", force_z_n),
+        for name, value in (("radius_m", radius_m), ("torques_nm", torques_nm), ("force_z_n", force_z_n),
                             ("moment_y_nm", moment_y_nm)):
-            if value is None:
-                named.append((name, _floats(name, torques_nm, 3)))
+            if name == "torques_nm":
+                named.append((name, _floats(name, value, 3)))
                 continue
             try:
                 named.append((name, (float(value),)))
@@ -1014,7 +1014,7 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
     md1, md2, md3 = _per_wheel_floats("mu_dynamic", mu_dynamic)
     mu_s = (ms1, ms2, ms3)
     mu_d = (md1, md2, md3)
-    if not all(math.isfinite(v) for v in mu_s + mu_d):
+    if not math.isfinite(ms1 + ms2 + ms3 + md1 + md2 + md3) and not all(map(math.isfinite, mu_s + mu_d)):
         raise StaticsError("friction coefficients must be finite")
     if md1 < 0.0 or md2 < 0.0 or md3 < 0.0 or ms1 < 0.0 or ms2 < 0.0 or ms3 < 0.0:
         raise StaticsError("friction coefficients must be >= 0")
@@ -1046,57 +1046,59 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
     u1x, u1z, u2x, u2z, u3x, u3z = p1x - qx, p1z - qz, p2x - qx, p2z - qz, p3x - qx, p3z - qz
     wx, wz = rx - qx, rz - qz
     length = max(math.sqrt(u1x * u1x + u1z * u1z), math.sqrt(u2x * u2x + u2z * u2z),
-                 math.sqrt(u3x * u3x + u3z * u3z))
-    length = max(length, math.sqrt(wx * wx + wz * wz))
+                 math.sqrt(u3x * u3x + u3z * u3z), math.sqrt(wx * wx + wz * wz))
     ns1, ns2, ns3 = -s1, -s2, -s3                          # x'' components of the normals
-    # Reduced balances kN N + kT T = r0 (rows: z'' force, rocker moment, bogie moment), columns per wheel.
-    kn = ((c1, wz * ns1 + (u1x * c1 - u1z * ns1), 0.0),
-          (c2, wz * ns2, u2x * c2 - u2z * ns2),
-          (c3, wz * ns3, u3x * c3 - u3z * ns3))
-    kt = ((s1, wz * c1 + (u1x * s1 - u1z * c1), 0.0),
-          (s2, wz * c2, u2x * s2 - u2z * c2),
+    # Reduced balances kN N + kT T = r0 (rows: z'' force, rocker moment, bogie moment), one column per wheel.
+    kn1, kn2, kn3 = ((c1, wz * ns1 + (u1x * c1 - u1z * ns1), 0.0), (c2, wz * ns2, u2x * c2 - u2z * ns2),
+                     (c3, wz * ns3, u3x * c3 - u3z * ns3))
+    kt = ((s1, wz * c1 + (u1x * s1 - u1z * c1), 0.0), (s2, wz * c2, u2x * s2 - u2z * c2),
           (s3, wz * c3, u3x * s3 - u3z * c3))
     r0 = (-fz, my - wx * fz, 0.0)
-    ts = (tau1 / radius, tau2 / radius, tau3 / radius)
-    scale = max(abs(fz), abs(my) / max(length, _TINY), max(abs(ts[0]), abs(ts[1]), abs(ts[2])))
-    eps = rtol * max(scale, _TINY)
-    # Columns of the systems per wheel and law (stick, slip+, slip-, no traction) and stick right-hand sides.
-    cols = []
-    stick_rhs = []
-    for i in range(3):
-        n0, n1, n2 = kn[i]
-        t0, t1, t2 = kt[i]
-        m = mu_d[i]
-        g0, g1, g2 = m * t0, m * t1, m * t2
-        base = (n0, n1, n2)
-        cols.append((base, (n0 + g0, n1 + g1, n2 + g2), (n0 - g0, n1 - g1, n2 - g2), base))
-        t = ts[i]
-        stick_rhs.append((t0 * t, t1 * t, t2 * t))
-    # A slip against the torque (beyond the tolerance) cannot be consistent (its violation is at least
-    # |tau / r| / (1 + mu_d) whatever N is): such combinations are skipped.
-    forbidden = []
-    for i in range(3):
-        bound = (1.0 + mu_d[i]) * eps * 1.000001
-        if ts[i] > bound:
-            forbidden.append((i, _SLIP_BACKWARD))
-        elif ts[i] < -bound:
-            forbidden.append((i, _SLIP_FORWARD))
+    ts1, ts2, ts3 = tau1 / radius, tau2 / radius, tau3 / radius
+    ts = (ts1, ts2, ts3)
+    eps = rtol * max(max(abs(fz), abs(my) / max(length, _TINY), max(abs(ts1), abs(ts2), abs(ts3))), _TINY)
+    # Right-hand-side terms of a sticking wheel, kT T with T = tau / r, per row.
+    (t10, t11, t12), (t20, t21, t22), (t30, t31, t32) = kt
+    stick_rhs = ((t10 * ts1, t11 * ts1, t12 * ts1), (t20 * ts2, t21 * ts2, t22 * ts2),
+                 (t30 * ts3, t31 * ts3, t32 * ts3))
+    # System columns per wheel and law (stick, slip+, slip-, no traction); slip columns made when needed.
+    cols = ([kn1, None, None, kn1], [kn2, None, None, kn2], [kn3, None, None, kn3])
+    # A slip against the torque (beyond the tolerance) cannot be consistent: its violation is at least
+    # |tau / r| / (1 + mu_d) whatever N is. Combinations with one are skipped in the search.
+    forbidden = 0
+    margin = eps * 1.000001
+    bound = (1.0 + md1) * margin
+    forbidden |= 2 if ts1 > bound else 1 if ts1 < -bound else 0
+    bound = (1.0 + md2) * margin
+    forbidden |= 8 if ts2 > bound else 4 if ts2 < -bound else 0
+    bound = (1.0 + md3) * margin
+    forbidden |= 32 if ts3 > bound else 16 if ts3 < -bound else 0
 
-    cache = [0] * len(_SPECS)                              # 0: not solved; None: ill-posed; else a tuple
+    cache = [0] * len(_SPECS)                              # 0: not solved; None: ill-posed; else N per wheel
+
+    def column(i, law):
+        n0, n1, n2 = cols[i][0]
+        m = mu_d[i]
+        t0, t1, t2 = kt[i]
+        g0, g1, g2 = m * t0, m * t1, m * t2
+        col = (n0 + g0, n1 + g1, n2 + g2) if law == _SLIP_FORWARD else (n0 - g0, n1 - g1, n2 - g2)
+        cols[i][law] = col
+        return col
 
     def solve(sid):
         rows, contact, laws, sticking = _SPECS[sid]
         m = len(contact)
-        rhs = [r0[e] for e in rows]
-        for i in sticking:
-            si = stick_rhs[i]
-            for a, e in enumerate(rows):
-                rhs[a] -= si[e]
         if m == 3:
-            k00, k10, k20 = cols[0][laws[0]]
-            k01, k11, k21 = cols[1][laws[1]]
-            k02, k12, k22 = cols[2][laws[2]]
-            b0, b1, b2 = rhs
+            l0, l1, l2 = laws
+            k00, k10, k20 = cols[0][l0] or column(0, l0)
+            k01, k11, k21 = cols[1][l1] or column(1, l1)
+            k02, k12, k22 = cols[2][l2] or column(2, l2)
+            b0, b1, b2 = r0
+            for i in sticking:
+                si = stick_rhs[i]
+                b0 -= si[0]
+                b1 -= si[1]
+                b2 -= si[2]
             d0 = k11 * k22 - k12 * k21
             d1 = k12 * k20 - k10 * k22
             d2 = k10 * k21 - k11 * k20
@@ -1111,9 +1113,16 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
                        (k00 * (k11 * b2 - b1 * k21) + k01 * (b1 * k20 - k10 * b2) + b0 * d2) / det)
         elif m == 2:
             e0, e1 = rows
-            ca, cb = cols[contact[0]][laws[0]], cols[contact[1]][laws[1]]
+            i0, i1 = contact
+            l0, l1 = laws
+            ca = cols[i0][l0] or column(i0, l0)
+            cb = cols[i1][l1] or column(i1, l1)
             k00, k10, k01, k11 = ca[e0], ca[e1], cb[e0], cb[e1]
-            b0, b1 = rhs
+            b0, b1 = r0[e0], r0[e1]
+            for i in sticking:
+                si = stick_rhs[i]
+                b0 -= si[e0]
+                b1 -= si[e1]
             det = k00 * k11 - k01 * k10
             size = math.sqrt(k00 * k00 + k10 * k10) * math.sqrt(k01 * k01 + k11 * k11)
             if not abs(det) > 1e-12 * size:
@@ -1121,26 +1130,53 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
             else:
                 out = ((b0 * k11 - k01 * b1) / det, (k00 * b1 - b0 * k10) / det)
         else:
-            det = cols[contact[0]][laws[0]][rows[0]]
-            if not abs(det) > 1e-12 * math.sqrt(det * det):
-                out = None
-            else:
-                out = (rhs[0] / det,)
+            i0, l0 = contact[0], laws[0]
+            det = (cols[i0][l0] or column(i0, l0))[0]
+            b0 = r0[0]
+            for i in sticking:
+                b0 -= stick_rhs[i][0]
+            out = (b0 / det,) if abs(det) > 1e-12 * math.sqrt(det * det) else None
         cache[sid] = out
         return out
 
-    def violations(plan, stop):
-        """Per-wheel violations of a plan (``stop``: return None at the first one above ``eps``)."""
-        combo, states, sid, checks, slips = plan
+    def holds(plan):
+        """Whether the combination of ``plan`` is consistent (every violation at most ``eps``)."""
+        sid = plan[2]
+        if sid is not None:
+            x = cache[sid]
+            if x == 0:
+                x = solve(sid)
+            if x is None:
+                return False
+        for i, s, cid, pos in plan[3]:
+            if s == _STICK:
+                n = x[pos]
+                if abs(ts[i]) - mu_s[i] * n > eps or -n > eps:
+                    return False
+            elif s == _LIFTED:
+                xh = cache[cid]
+                if xh == 0:
+                    xh = solve(cid)
+                if xh is None or xh[pos] > eps:
+                    return False
+            else:
+                n = x[pos]
+                if -n > eps or (mu_d[i] * n - ts[i] if s == _SLIP_FORWARD else mu_d[i] * n + ts[i]) > eps:
+                    return False
+        return True
+
+    def total_violation(plan):
+        """Sum over the wheels of the violations of ``plan``, each capped at 1e300 (as planar_response)."""
+        sid = plan[2]
         x = None
         if sid is not None:
             x = cache[sid]
             if x == 0:
                 x = solve(sid)
             if x is None:
-                return None if stop else (math.inf, math.inf, math.inf)
-        out = []
-        for i, s, cid, pos in checks:
+                return 3e300
+        total = 0.0
+        for i, s, cid, pos in plan[3]:
             if s == _LIFTED:
                 xh = cache[cid]
                 if xh == 0:
@@ -1154,55 +1190,48 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
                     v = max(-n, mu_d[i] * n - ts[i])
                 else:
                     v = max(-n, mu_d[i] * n + ts[i])
-            if v < 0.0:
-                v = 0.0
-            if stop and not v <= eps:
-                return None
-            out.append(v)
-        return out
+            total += min(max(v, 0.0), 1e300)
+        return total
 
-    def allowed(plan):
-        slips = plan[4]
-        return not slips or not forbidden or all(f not in slips for f in forbidden)
-
+    # Search: the hint first, then (if it holds) only the combinations preferred to it, else all in order.
     chosen = None
-    if first is not None and allowed(_PLANS[first]) and violations(_PLANS[first], True) is not None:
-        chosen = first
-        for k in range(first):
-            plan = _PLANS[k]
-            if allowed(plan) and violations(plan, True) is not None:
-                chosen = k
-                break
+    last = len(_PLANS)
+    if first:
+        plan = _PLANS[first]
+        if not plan[4] & forbidden and holds(plan):
+            chosen, last = first, first
+    if holds(_PLANS[0]):
+        chosen = 0
     else:
-        for k, plan in enumerate(_PLANS):
-            if k != first and allowed(plan) and violations(plan, True) is not None:
+        for k in range(1, last):
+            plan = _PLANS[k]
+            if k != first and not plan[4] & forbidden and holds(plan):
                 chosen = k
                 break
     consistent = chosen is not None
     if not consistent:                                     # least total violation, first in preference order
         best = math.inf
         for k, plan in enumerate(_PLANS):
-            v = violations(plan, False)
-            total = min(v[0], 1e300) + min(v[1], 1e300) + min(v[2], 1e300)
+            total = total_violation(plan)
             if total < best:
                 best, chosen = total, k
-    combo, states, sid, checks, slips = _PLANS[chosen]
+
+    combo, states, sid, checks, _ = _PLANS[chosen]
     x = cache[sid] if sid is not None else None
-    normal = [0.0, 0.0, 0.0]
+    n1 = n2 = n3 = 0.0
     if x:
+        normal = [0.0, 0.0, 0.0]
         for i, s, cid, pos in checks:
             if s != _LIFTED:
                 normal[i] = x[pos]
-    traction = [0.0, 0.0, 0.0]
-    for i in range(3):
-        s = states[i]
-        if s == _STICK:
-            traction[i] = ts[i]
-        elif s == _SLIP_FORWARD:
-            traction[i] = mu_d[i] * normal[i]
-        elif s == _SLIP_BACKWARD:
-            traction[i] = -mu_d[i] * normal[i]
-    (f1, f2, f3), (n1, n2, n3) = traction, normal
+        n1, n2, n3 = normal
+    w1, w2, w3 = states
+    f1 = ts1 if w1 == _STICK else mu_d[0] * n1 if w1 == _SLIP_FORWARD else -mu_d[0] * n1 if w1 == _SLIP_BACKWARD \
+        else 0.0
+    f2 = ts2 if w2 == _STICK else mu_d[1] * n2 if w2 == _SLIP_FORWARD else -mu_d[1] * n2 if w2 == _SLIP_BACKWARD \
+        else 0.0
+    f3 = ts3 if w3 == _STICK else mu_d[2] * n3 if w3 == _SLIP_FORWARD else -mu_d[2] * n3 if w3 == _SLIP_BACKWARD \
+        else 0.0
     f1x, f1z = f1 * c1 + n1 * ns1, f1 * s1 + n1 * c1
     f2x, f2z = f2 * c2 + n2 * ns2, f2 * s2 + n2 * c2
     f3x, f3z = f3 * c3 + n3 * ns3, f3 * s3 + n3 * c3
@@ -1211,7 +1240,7 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
     bogie_ccw = (u2x * f2z - u2z * f2x) + (u3x * f3z - u3z * f3x)
     accel = None
     if inertia is not None:
-        taus = (tau1, tau2, tau3)
-        accel = tuple(0.0 if states[i] == _STICK else (taus[i] - radius * traction[i]) / inertia[i]
-                      for i in range(3))
+        accel = (0.0 if w1 == _STICK else (tau1 - radius * f1) / inertia[0],
+                 0.0 if w2 == _STICK else (tau2 - radius * f2) / inertia[1],
+                 0.0 if w3 == _STICK else (tau3 - radius * f3) / inertia[2])
     return SideResponse((n1, n2, n3), (f1, f2, f3), fx, states, accel, (-rocker_ccw, -bogie_ccw), consistent)

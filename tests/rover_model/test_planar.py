@@ -9,8 +9,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from rover_model.errors import StaticsError
-from rover_model.planar import (PlanarSide, WheelState, affine_solution, equilibrium_matrices, lever_arms_m,
-                                planar_response)
+from rover_model.planar import (PlanarSide, SideResponse, WheelState, affine_solution, equilibrium_matrices,
+                                lever_arms_m, planar_response, planar_response_one)
 
 FLAT = dict(p=[[-0.4, 0.0], [0.0, 0.0], [0.3, 0.0]], ang=[0.0, 0.0, 0.0], q=[0.15, 0.15], pr=[-0.05, 0.25])
 
@@ -468,3 +468,110 @@ def test_inputs_are_validated():
         equilibrium_matrices(make_side(**FLAT), np.inf, -100.0, 0.0)
     with pytest.raises(StaticsError, match="broadcast"):
         equilibrium_matrices(make_side(**FLAT), np.zeros(2), np.zeros(3), 0.0)
+
+
+# ---------------------------------------------------------------------------------------------------- scalar path
+def one_side_arguments(side, tau, fz, my, k):
+    """The positional arguments of planar_response_one for side ``k`` of a batch, as Python floats."""
+    return (side.contact_points_m[k].tolist(), side.contact_angles_rad[k].tolist(), side.bogie_pivot_m[k].tolist(),
+            side.rocker_pivot_m[k].tolist(), float(side.wheel_radius_m[k]), tau[k].tolist(), float(fz[k]),
+            float(my[k]))
+
+
+SCALAR_CASES = [
+    # seed, sides, torque scale, mu_static, mu_dynamic (per wheel or scalar)
+    (21, 2000, 0.4, 0.6, [0.5, 0.45, 0.6]),
+    (56, 1500, 1.5, 0.6, 0.5),                  # holds two sides with no consistent combination
+    (23, 1500, 1.0, 0.5, 0.5),
+    (24, 1000, 0.8, [0.9, 0.3, 0.6], [0.0, 0.3, 0.2]),
+]
+
+
+@pytest.mark.parametrize("seed, n, torque_scale, mu_s, mu_d", SCALAR_CASES)
+def test_scalar_path_equals_planar_response(seed, n, torque_scale, mu_s, mu_d):
+    side, tau, fz, my = random_response_case(seed, n, torque_scale=torque_scale)
+    inertia = [0.02, 0.03, 0.025]
+    ref = planar_response(side, tau, fz, my, mu_static=mu_s, mu_dynamic=mu_d, wheel_inertia_kgm2=inertia)
+    rng = np.random.default_rng(seed + 1000)
+    random_hints = rng.integers(0, 4, (n, 3)).tolist()
+    args = [one_side_arguments(side, tau, fz, my, k) for k in range(n)]
+    tol = 1e-9 * np.abs(fz).max()
+    for hints in ([None] * n, ref.wheel_states.tolist(), random_hints):
+        out = [planar_response_one(*a, mu_s, mu_d, inertia, hint=h) for a, h in zip(args, hints)]
+        assert all(isinstance(o, SideResponse) for o in out)
+        assert np.array_equal([o.wheel_states for o in out], ref.wheel_states)
+        assert np.array_equal([o.consistent for o in out], ref.consistent)
+        for field, atol in (("normal_forces_n", tol), ("traction_forces_n", tol), ("body_force_x_n", tol),
+                            ("unbalanced_moment_nm", tol),
+                            ("wheel_angular_acceleration_rad_s2", tol * max(tau.max(), 1.0) / min(inertia))):
+            assert_allclose(np.array([getattr(o, field) for o in out]), getattr(ref, field), rtol=1e-9, atol=atol,
+                            err_msg=field)
+    # The cases cover every state and both kinds of answer.
+    st = ref.wheel_states
+    for state in WheelState:
+        assert np.any(st == state), state
+    if seed == 56:
+        assert np.sum(~ref.consistent) == 2
+
+
+def test_scalar_path_without_inertia_and_with_the_tolerance():
+    side = make_side(**FLAT)
+    args = (FLAT["p"], FLAT["ang"], FLAT["q"], FLAT["pr"], 0.1, [0.0, 6.0, 0.0], -100.0, 0.0)
+    out = planar_response_one(*args, 2.0, 2.0)
+    ref = planar_response(side, [0.0, 6.0, 0.0], -100.0, 0.0, mu_static=2.0, mu_dynamic=2.0)
+    assert out.wheel_angular_acceleration_rad_s2 is None
+    assert out.wheel_states == (WheelState.STICK, WheelState.STICK, WheelState.LIFTED)
+    assert_allclose(out.normal_forces_n, ref.normal_forces_n, rtol=1e-12, atol=1e-12)
+    assert out.unbalanced_moment_nm[1] < 0.0
+    # A sticking wheel just beyond its friction limit: consistent only within a wider tolerance.
+    n_mid = planar_response(side, [0.0, 0.0, 0.0], -100.0, 0.0, mu_static=1.0, mu_dynamic=1.0).normal_forces_n
+    for rtol in (1e-9, 1e-3):
+        tau = [0.0, 0.1 * 0.5 * n_mid[1] * (1.0 + 1e-5), 0.0]
+        one = planar_response_one(FLAT["p"], FLAT["ang"], FLAT["q"], FLAT["pr"], 0.1, tau, -100.0, 0.0, 0.5, 0.4,
+                                  rtol=rtol)
+        many = planar_response(side, tau, -100.0, 0.0, mu_static=0.5, mu_dynamic=0.4, rtol=rtol)
+        assert list(one.wheel_states) == many.wheel_states.tolist()
+    with pytest.raises(AttributeError):
+        out.consistent = False                                    # frozen
+
+
+GOOD = dict(points_m=FLAT["p"], angles_rad=FLAT["ang"], bogie_pivot_m=FLAT["q"], rocker_pivot_m=FLAT["pr"],
+            radius_m=0.1, torques_nm=[0.1, 0.2, 0.3], force_z_n=-100.0, moment_y_nm=0.0, mu_static=0.6,
+            mu_dynamic=0.5)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(points_m=[[0, 0], [1, 0]]), "points_m"),
+    (dict(points_m=[[0, 0], [1, 0], [2]]), "points_m"),
+    (dict(points_m=[[0, 0], [1, np.nan], [2, 0]]), "finite"),
+    (dict(angles_rad=[0.0, 0.0]), "angles_rad"),
+    (dict(angles_rad=[0.0, np.inf, 0.0]), "angles_rad must be finite"),
+    (dict(bogie_pivot_m=[0.1, 0.2, 0.3]), "bogie_pivot_m"),
+    (dict(rocker_pivot_m="ab"), "rocker_pivot_m"),
+    (dict(radius_m=0.0), "radius_m must be > 0"),
+    (dict(radius_m=[0.1]), "radius_m must be a number"),
+    (dict(torques_nm=[0.0, 0.0]), "torques_nm"),
+    (dict(force_z_n=np.nan), "force_z_n must be finite"),
+    (dict(moment_y_nm=None), "moment_y_nm must be a number"),
+    (dict(mu_static=0.5, mu_dynamic=0.6), "mu_dynamic must not exceed mu_static"),
+    (dict(mu_static=-0.1, mu_dynamic=-0.2), ">= 0"),
+    (dict(mu_static=[0.5, 0.5]), "mu_static"),
+    (dict(mu_dynamic=[0.5, np.nan, 0.5]), "finite"),
+    (dict(wheel_inertia_kgm2=0.0), "inertia"),
+    (dict(wheel_inertia_kgm2=[0.1, np.inf, 0.1]), "inertia"),
+    (dict(hint=[0, 1]), "hint"),
+    (dict(hint=[0, 4, 0]), "hint"),
+    (dict(rtol=-1.0), "rtol"),
+])
+def test_scalar_path_rejects_bad_arguments(change, message):
+    with pytest.raises(StaticsError, match=message):
+        planar_response_one(**{**GOOD, **change})
+
+
+def test_scalar_path_accepts_numpy_inputs_and_per_wheel_friction():
+    arrays = {k: np.asarray(v, float) for k, v in GOOD.items()}
+    a = planar_response_one(**arrays)
+    b = planar_response_one(**{**GOOD, "mu_static": [0.6], "mu_dynamic": [0.5, 0.5, 0.5]})
+    c = planar_response_one(**GOOD, hint=(WheelState.LIFTED,) * 3)
+    assert a == b == c
+    assert all(type(v) is float for v in a.normal_forces_n)
