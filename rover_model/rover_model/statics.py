@@ -415,8 +415,13 @@ def solve_statics(terrain, geometry: RoverGeometry, posture, *, mu=0.6, objectiv
     res_f = contact.sum(1) + weight + ext[:, :3]
     res_m = (np.cross(arr_ok("contact_points_m") - body[:, None], contact).sum(1) + np.cross(com - body, weight)
              + ext[:, 3:])
+    # A wheel whose normal and traction forces are both at rounding level (an unloaded wheel) has slip ratio 0,
+    # as in the distribution's own max_slip_ratio.
+    tiny = 1e-9 * geometry.total_mass_kg * float(gravity_m_s2)
+    t_clean = np.where(np.abs(np.nan_to_num(t)) <= tiny, 0.0, np.nan_to_num(t))
+    n_clean = np.where(np.nan_to_num(nn) <= tiny, 0.0, np.nan_to_num(nn))
     with np.errstate(invalid="ignore", divide="ignore"):
-        slips = slip_ratio(np.nan_to_num(t), np.maximum(np.nan_to_num(nn), 0.0), mu[fill])
+        slips = slip_ratio(t_clean, n_clean, mu[fill])
     slips = np.where(np.isfinite(t), slips, np.nan)
     torques = t * r
     ratios = np.where(np.isfinite(torques), torque_saturation_ratio(np.nan_to_num(torques), tau_sat), np.nan)
@@ -425,7 +430,7 @@ def solve_statics(terrain, geometry: RoverGeometry, posture, *, mu=0.6, objectiv
         lateral_forces_n=np.where(feasible[:, None], lateral, np.nan), wheel_torques_nm=torques,
         contact_forces_n=contact, power_w=np.where(feasible, dist.power_value.sum(-1), np.nan),
         slip_ratios=slips, torque_ratios=ratios,
-        max_slip_ratio=np.where(feasible, np.nanmax(np.abs(np.where(np.isfinite(slips), slips, 0.0)), -1), np.nan),
+        max_slip_ratio=np.where(feasible, np.max(dist.max_slip_ratio, -1), np.nan),
         active_constraints=dist.active_constraints & ok[:, None, None],
         conflicting_constraints=dist.conflicting_constraints & ok[:, None, None],
         residual_force_n=res_f, residual_moment_nm=res_m)

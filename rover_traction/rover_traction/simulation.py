@@ -278,7 +278,8 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
                 slope_end = 0.6
         start = 0.6 - 0.05 - g.nominal.front_axle_m[0] - g.wheel_radius_m     # front wheel just before the step
         start = max(start, back)
-        goal = slope_end + g.wheelbase_m + 0.1 - start                         # rear wheel past the slope's top
+        # Goal: the rear wheel's footprint past the top of the slope (or the step).
+        goal = slope_end - g.nominal.rear_axle_m[0] + 2.0 * g.wheel_radius_m + 0.02 - start
         base = dict(start_x_m=start, start_y_m=y0, heading_rad=0.0, goal_distance_m=goal, time_limit_s=120.0)
     elif name == "mars":
         t = terrain_mod.mars_platform(spacing_m=h)
