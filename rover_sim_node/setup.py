@@ -36,6 +36,8 @@ setup(
     description='ROS 2 nodes for a simulated rocker-bogie rover.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'terrain_server = rover_sim_node.terrain_server:main',
+        ],
     },
 )

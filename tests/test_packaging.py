@@ -35,6 +35,7 @@ EXEC_DEPENDS = {
 EXECUTABLES = {
     'rover_model': ['posture_demo', 'statics_figures'],
     'rover_traction': ['rover-eval'],
+    'rover_sim_node': ['terrain_server'],
 }
 
 EMAIL = re.compile(r'^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$')

@@ -1,0 +1,365 @@
+"""``terrain_server``: publish the terrain map on ``/terrain`` and its status on ``/diagnostics``.
+
+The node loads a terrain (a named course of :mod:`rover_model.terrain`, sized for
+the laboratory rover as ``posture_demo`` sizes it, or a terrain file), publishes
+it once as an organized ``sensor_msgs/PointCloud2`` with the latched
+``TERRAIN_QOS`` (transient local: a subscriber that joins later still gets it),
+and publishes it again whenever a terrain parameter is set.  Once a second it
+publishes one ``diagnostic_msgs/DiagnosticStatus`` named ``"<node>: terrain"``.
+
+Parameters
+----------
+``terrain`` (string, default ``"step_then_slope"``)
+    A named terrain (:data:`NAMED_TERRAINS`) or the path of a terrain file
+    (``.npz``, ``.npy``, ``.csv``, ``.yaml``; formats in :mod:`rover_model.terrain`).
+    Setting it, even to the same value, rebuilds (reloads) and republishes the terrain.
+``spacing_m`` (double, m, in (0.001, 1.0], default 0.025)
+    Grid spacing of the named terrains and of files that do not state their own.
+``seed`` (integer, >= 0, default 0)
+    Seed of the ``rough`` terrain.
+``frame_id`` (string, read-only, default ``"map"``)
+    Header frame of the cloud.
+
+A value that cannot give a terrain (an unknown name, a missing or malformed file,
+a spacing out of range or one at which a course does not fit, a map of more than
+:data:`MAX_TERRAIN_POINTS` points) is refused with a reason and changes nothing:
+the previous terrain stays published.  At start-up, a value invalid on its own
+stops the node with the reason (exit status 1); a combination that cannot be
+built leaves the node running without a terrain, with an ERROR status, until a
+valid terrain is set.
+
+Run with ``ros2 run rover_sim_node terrain_server`` (or the colcon-installed
+executable), e.g. ``terrain_server --ros-args -p terrain:=mars -p spacing_m:=0.05``.
+Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is
+set, discovery is kept to this machine (``LOCALHOST``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import PointCloud2
+
+from rover_model import terrain as terrain_mod
+from rover_model.errors import RoverModelError
+from rover_model.geometry import preset
+from rover_model.terrain import Terrain
+from rover_msgs_py.conversions import diagnostic_array, diagnostic_status, terrain_to_pointcloud
+from rover_msgs_py.errors import MessageError
+from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, MAP_FRAME, RELIABLE_QOS, TERRAIN_QOS,
+                                     TERRAIN_TOPIC)
+
+__all__ = ["NAMED_TERRAINS", "MAX_TERRAIN_POINTS", "SPACING_MIN_M", "SPACING_MAX_M", "DIAGNOSTICS_PERIOD_S",
+           "named_terrain", "load_terrain", "TerrainServer", "main"]
+
+#: Terrains known by name; each is sized for the laboratory rover (``preset("fsrl")``) as in ``posture_demo``.
+NAMED_TERRAINS = ("step_then_slope", "flat", "slope", "side_slope", "step", "ditch", "mars", "rough")
+#: Largest terrain published, in grid points (12 bytes each in the cloud: 24 MB).
+MAX_TERRAIN_POINTS = 2_000_000
+#: ``spacing_m`` must be greater than this, metres.
+SPACING_MIN_M = 0.001
+#: ``spacing_m`` must be at most this, metres.
+SPACING_MAX_M = 1.0
+#: Period of the ``/diagnostics`` status, seconds.
+DIAGNOSTICS_PERIOD_S = 1.0
+
+_TERRAIN_PARAMETERS = ("terrain", "spacing_m", "seed")
+_SEED_MAX = 2**31 - 1
+
+# Feature sizes of the named terrains, from the laboratory rover (as rover_model.demo.build_terrain).
+_LAB = preset("fsrl")
+_WHEEL_RADIUS_M = _LAB.wheel_radius_m
+_MAP_WIDTH_M = max(1.0, 4.0 * _LAB.track_width_m)
+_STEP_THEN_SLOPE_LENGTH_M = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0)) + 0.5
+_MARS_LAYOUT = terrain_mod.MarsPlatformLayout()
+#: Map extent (length along x, width along y) of each named terrain, metres, for the size check.
+_EXTENTS_M = {
+    "step_then_slope": (_STEP_THEN_SLOPE_LENGTH_M, _MAP_WIDTH_M),
+    "flat": (3.0, _MAP_WIDTH_M),
+    "slope": (3.0, _MAP_WIDTH_M),
+    "side_slope": (3.0, _MAP_WIDTH_M),
+    "step": (2.5, _MAP_WIDTH_M),
+    "ditch": (2.5, _MAP_WIDTH_M),
+    "mars": (_MARS_LAYOUT.length_m, _MARS_LAYOUT.width_m),
+    "rough": (3.0, _MAP_WIDTH_M),
+}
+
+
+def _grid_points(length_m: float, width_m: float, spacing_m: float) -> int:
+    """Number of grid points of a map covering ``length_m`` x ``width_m`` at ``spacing_m`` (upper bound)."""
+    return (math.ceil(length_m / spacing_m) + 1) * (math.ceil(width_m / spacing_m) + 1)
+
+
+def _on_grid(length_m: float, spacing_m: float) -> float:
+    """``length_m`` rounded to a whole number (>= 1) of spacings, metres."""
+    return max(1, round(length_m / spacing_m)) * spacing_m
+
+
+def _check_size(points: int, what: str, spacing_m: float) -> None:
+    if points > MAX_TERRAIN_POINTS:
+        raise RoverModelError(
+            f"{what} at spacing_m={spacing_m!r} m has {points:,} grid points; at most {MAX_TERRAIN_POINTS:,} are "
+            "published, so choose a larger spacing_m.")
+
+
+def named_terrain(name: str, spacing_m: float, seed: int = 0) -> Terrain:
+    """Build a named terrain at a given grid spacing.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NAMED_TERRAINS`.  The courses are those of ``posture_demo`` for the laboratory rover
+        (map width ``max(1 m, 4 x track width)``): ``step_then_slope`` (thesis figures 4-12 / 5-7), ``flat``
+        (3 m), ``slope`` (18 deg up along x), ``side_slope`` (15 deg up along y), ``step`` (1.2 wheel radii
+        high at x = 1 m), ``ditch`` (4/3 wheel radius deep, one wheel diameter wide at x = 1.2 m), ``mars``
+        (the 10 ft x 8 ft platform of section 5.2.2) and ``rough`` (rms 0.2 wheel radius, correlation 4 wheel
+        radii).  Feature positions are rounded to the grid.
+    spacing_m : float
+        Grid spacing, metres, in (SPACING_MIN_M, SPACING_MAX_M].
+    seed : int, optional
+        Seed of ``rough`` (ignored by the others), >= 0.
+
+    Returns
+    -------
+    rover_model.terrain.Terrain
+
+    Raises
+    ------
+    RoverModelError
+        For an unknown name, a spacing out of range, a map of more than :data:`MAX_TERRAIN_POINTS` points,
+        or a course that does not fit its grid (``TerrainError``).
+    """
+    if name not in NAMED_TERRAINS:
+        raise RoverModelError(f"unknown terrain {name!r}; the named terrains are {', '.join(NAMED_TERRAINS)}, "
+                              "anything else must be the path of an existing terrain file.")
+    h = _spacing(spacing_m)
+    length, width = _EXTENTS_M[name]
+    _check_size(_grid_points(length, width, h), f"terrain {name!r}", h)
+    r = _WHEEL_RADIUS_M
+    if name == "step_then_slope":
+        return terrain_mod.step_then_slope(approach_length_m=_on_grid(0.6, h), width_m=width, spacing_m=h)
+    if name == "flat":
+        return terrain_mod.flat(length, width, spacing_m=h)
+    if name == "slope":
+        return terrain_mod.slope(math.radians(18.0), length_m=length, width_m=width, spacing_m=h)
+    if name == "side_slope":
+        return terrain_mod.slope(math.radians(15.0), azimuth_rad=math.pi / 2, length_m=length, width_m=width,
+                                 spacing_m=h)
+    if name == "step":
+        return terrain_mod.step(1.2 * r, x_step_m=_on_grid(1.0, h), length_m=length, width_m=width, spacing_m=h)
+    if name == "ditch":
+        floor = _on_grid(2.0 * r, h)
+        return terrain_mod.ditch(4.0 * r / 3.0, floor, x_center_m=_on_grid(1.2 - floor / 2.0, h) + floor / 2.0,
+                                 length_m=length, width_m=width, spacing_m=h)
+    if name == "mars":
+        return terrain_mod.mars_platform(spacing_m=h)
+    return terrain_mod.random_rough(rms_height_m=r / 5.0, correlation_length_m=4.0 * r, seed=_seed(seed),
+                                    length_m=length, width_m=width, spacing_m=h)
+
+
+def load_terrain(source: str, spacing_m: float, seed: int = 0) -> Terrain:
+    """The terrain a ``terrain`` parameter value names: a named terrain or a terrain file.
+
+    Parameters
+    ----------
+    source : str
+        One of :data:`NAMED_TERRAINS`, else the path of a terrain file (``~`` expanded; relative to the
+        working directory).
+    spacing_m : float
+        Grid spacing of named terrains and of files that do not state one (``.npy``, ``.csv`` without
+        header), metres, in (SPACING_MIN_M, SPACING_MAX_M].  A file that states its spacing keeps it.
+    seed : int, optional
+        Seed of ``rough``, >= 0.
+
+    Returns
+    -------
+    rover_model.terrain.Terrain
+
+    Raises
+    ------
+    RoverModelError
+        If ``source`` is neither a named terrain nor an existing file, the file cannot be read as a terrain,
+        or the terrain cannot be built or is too large (see :func:`named_terrain`).
+    """
+    if source in NAMED_TERRAINS:
+        return named_terrain(source, spacing_m, seed)
+    h = _spacing(spacing_m)
+    path = _existing_file(source)
+    try:
+        terrain = terrain_mod.from_file(path)
+    except RoverModelError as first:
+        try:  # a file without its own spacing takes spacing_m
+            terrain = terrain_mod.from_file(path, spacing_m=h)
+        except RoverModelError:
+            raise first from None
+    _check_size(terrain.heights_m.size, f"terrain file {source!r}", terrain.spacing_m)
+    return terrain
+
+
+def _spacing(spacing_m: float) -> float:
+    h = float(spacing_m)
+    if not (math.isfinite(h) and SPACING_MIN_M < h <= SPACING_MAX_M):
+        raise RoverModelError(
+            f"spacing_m must be a grid spacing in ({SPACING_MIN_M}, {SPACING_MAX_M}] m; got {spacing_m!r}.")
+    return h
+
+
+def _seed(seed: int) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= _SEED_MAX:
+        raise RoverModelError(f"seed must be an integer in 0..{_SEED_MAX}; got {seed!r}.")
+    return seed
+
+
+def _existing_file(source: str) -> Path:
+    if not isinstance(source, str) or not source.strip():
+        raise RoverModelError(f"terrain must be a named terrain ({', '.join(NAMED_TERRAINS)}) or a file path; "
+                              f"got {source!r}.")
+    path = Path(source).expanduser()
+    if not path.is_file():
+        raise RoverModelError(
+            f"terrain {source!r} is neither a named terrain ({', '.join(NAMED_TERRAINS)}) nor an existing file"
+            + (f" (looked for {str(path.resolve())!r})" if not path.is_absolute() else "") + ".")
+    return path
+
+
+class TerrainServer(Node):
+    """Publishes the terrain (latched) on ``/terrain`` and its status on ``/diagnostics``."""
+
+    def __init__(self, node_name: str = "terrain_server", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._terrain: Terrain | None = None      # the terrain published last
+        self._source: str = ""                    # the ``terrain`` value it came from
+        self._pending: Terrain | None = None      # built by the validation, adopted once the values are set
+        self._error: str = ""                     # why there is no terrain (start-up only)
+        self._published = 0
+        self._declared = False
+
+        # Registered before declaring, so that launch-time values are validated too.
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.declare_parameter("terrain", "step_then_slope", ParameterDescriptor(
+            description="named terrain (" + ", ".join(NAMED_TERRAINS) + ") or terrain file path "
+                        "(.npz .npy .csv .yaml); setting it reloads and republishes the terrain"))
+        self.declare_parameter("spacing_m", terrain_mod.DEFAULT_SPACING_M, ParameterDescriptor(
+            description=f"grid spacing of named terrains and of files without one, m, in "
+                        f"({SPACING_MIN_M}, {SPACING_MAX_M}]",
+            floating_point_range=[FloatingPointRange(from_value=SPACING_MIN_M, to_value=SPACING_MAX_M,
+                                                     step=0.0)]))
+        self.declare_parameter("seed", 0, ParameterDescriptor(
+            description="seed of the rough terrain (non-negative integer)",
+            integer_range=[IntegerRange(from_value=0, to_value=_SEED_MAX, step=1)]))
+        self.declare_parameter("frame_id", MAP_FRAME, ParameterDescriptor(
+            description="frame of the terrain cloud (fixed world frame, REP 105)", read_only=True))
+        self._declared = True
+        self._frame_id = self.get_parameter("frame_id").value
+
+        self._terrain_pub = self.create_publisher(PointCloud2, TERRAIN_TOPIC, TERRAIN_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_QOS)
+        values = self._values()
+        try:
+            self._adopt(load_terrain(values["terrain"], values["spacing_m"], values["seed"]), values["terrain"])
+        except RoverModelError as error:
+            self._error = str(error)
+            self.get_logger().error(f"no terrain: {error}")
+        self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self._publish_diagnostics()
+
+    # ------------------------------------------------------------------------------------------ parameters
+    def _values(self, parameters: list[Parameter] = ()) -> dict:
+        """The terrain parameters as they would be after setting ``parameters``."""
+        values = {name: self.get_parameter(name).value for name in _TERRAIN_PARAMETERS
+                  if self.has_parameter(name)}
+        values.update({p.name: p.value for p in parameters if p.name in _TERRAIN_PARAMETERS})
+        return values
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Refuse values that cannot give a terrain; build the new terrain before accepting."""
+        self._pending = None
+        try:
+            for p in parameters:
+                if p.name == "terrain":
+                    if p.value not in NAMED_TERRAINS:
+                        _existing_file(p.value)
+                elif p.name == "spacing_m":
+                    _spacing(p.value)
+                elif p.name == "seed":
+                    _seed(p.value)
+                elif p.name == "frame_id" and not str(p.value).strip():
+                    raise RoverModelError("frame_id must be a non-empty frame name.")
+            if self._declared and any(p.name in _TERRAIN_PARAMETERS for p in parameters):
+                values = self._values(parameters)
+                self._pending = load_terrain(values["terrain"], values["spacing_m"], values["seed"])
+        except (RoverModelError, MessageError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, parameters: list[Parameter]) -> None:
+        """Publish the terrain built by the validation once its parameters are set."""
+        if self._pending is not None:
+            terrain, self._pending = self._pending, None
+            self._adopt(terrain, self.get_parameter("terrain").value)
+            self._publish_diagnostics()
+
+    # ------------------------------------------------------------------------------------------ publishing
+    def _adopt(self, terrain: Terrain, source: str) -> None:
+        """Publish ``terrain`` and make it the current one."""
+        self._terrain_pub.publish(terrain_to_pointcloud(terrain, self.get_clock().now(), self._frame_id))
+        self._terrain, self._source, self._error = terrain, source, ""
+        self._published += 1
+        n_rows, n_cols = terrain.shape
+        self.get_logger().info(
+            f"published terrain {terrain.name!r} from {source!r}: {n_rows} x {n_cols} points, spacing "
+            f"{terrain.spacing_m} m, frame {self._frame_id!r}")
+
+    def _publish_diagnostics(self) -> None:
+        name = f"{self.get_name()}: terrain"
+        t = self._terrain
+        if t is None:
+            status = diagnostic_status(name, DiagnosticStatus.ERROR, f"no terrain: {self._error}",
+                                       {"source": self.get_parameter("terrain").value, "frame_id": self._frame_id,
+                                        "published": self._published})
+        else:
+            n_rows, n_cols = t.shape
+            heights = t.heights_m
+            status = diagnostic_status(name, DiagnosticStatus.OK, f"publishing {t.name}", {
+                "source": self._source, "name": t.name, "rows": n_rows, "cols": n_cols,
+                "spacing_m": t.spacing_m, "x_min_m": t.x_min_m, "x_max_m": t.x_max_m,
+                "y_min_m": t.y_min_m, "y_max_m": t.y_max_m, "z_min_m": float(heights.min()),
+                "z_max_m": float(heights.max()), "frame_id": self._frame_id, "published": self._published})
+        self._diagnostics_pub.publish(diagnostic_array([status], self.get_clock().now()))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
+    if "ROS_LOCALHOST_ONLY" not in os.environ:
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init(args=args)
+    try:
+        node = TerrainServer()
+    except InvalidParameterValueException as error:
+        print(f"terrain_server: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
