@@ -486,11 +486,19 @@ def _plane_lower(lines, plane, a_c, r):
     return b, A[..., 0] - r * _pick(ka, idx), b - r * _pick(kb, idx), plane[idx[..., 0]]
 
 
+def _pseudo_angle(y, x):
+    """A cheap increasing function of atan2(y, x) mod 2 pi, in [0, 4): orders angles without trigonometry."""
+    denom = np.abs(x) + np.abs(y)
+    p = np.where(denom > 0.0, y / np.where(denom > 0.0, denom, 1.0), 0.0)   # in [-1, 1]
+    return np.where(x >= 0.0, np.where(y >= 0.0, p, 4.0 + p), 2.0 - p)
+
+
 def _plane_sweep(lines, plane, oa, ob, length, phi_up, direction, span_rad, r):
     """Closed-form sweep of circles about (oa, ob) onto their facet lines; the first touching circle wins.
 
     The entering root of cos(phi - phi_n) = rho is u(phi) = rho n + direction sqrt(1 - rho^2) n_perp, with n the
-    line's unit normal; it is ordered along the sweep by its angle from u(phi_up).
+    line's unit normal; the candidates are ordered along the sweep by their (pseudo-)angle from u(phi_up), and the
+    true angle is computed for the winner only.
     """
     ka, kb, k0 = lines
     OA, OB = oa[..., None], ob[..., None]
@@ -498,16 +506,22 @@ def _plane_sweep(lines, plane, oa, ob, length, phi_up, direction, span_rad, r):
     sq = np.sqrt(np.maximum(1.0 - rho * rho, 0.0))
     ux = rho * ka - direction * sq * kb
     uy = rho * kb + direction * sq * ka
-    cu, su = np.cos(phi_up)[..., None], np.sin(phi_up)[..., None]
-    t = np.arctan2(direction * (cu * uy - su * ux), cu * ux + su * uy)
-    t = np.where(t < 0.0, t + 2.0 * math.pi, t)
-    t = np.where(np.abs(rho) <= 1.0, t, np.inf)
-    idx = np.argmin(t + _TIE_RAD * np.abs(plane - 1), axis=-1)[..., None]
-    t_best = np.min(t, axis=-1)
-    found = t_best <= span_rad
+    cu, su = np.cos(phi_up), np.sin(phi_up)
+    cross = direction * (cu[..., None] * uy - su[..., None] * ux)
+    dot = cu[..., None] * ux + su[..., None] * uy
+    order = np.where(np.abs(rho) <= 1.0, _pseudo_angle(cross, dot), np.inf)
+    order = order + _TIE_RAD * np.abs(plane - 1)
+    idx = np.argmin(order, axis=-1)[..., None]
+    reach = np.isfinite(_pick(order, idx))
+    bx, by = _pick(ux, idx), _pick(uy, idx)
+    t_best = np.arctan2(direction * (cu * by - su * bx), cu * bx + su * by)
+    t_best = np.where(t_best < 0.0, t_best + 2.0 * math.pi, t_best)
+    found = reach & (t_best <= span_rad)
     phi_best = phi_up + direction * np.where(found, t_best, 0.0)
-    ca = oa + length * np.cos(phi_best) - r * _pick(ka, idx)
-    cb = ob + length * np.sin(phi_best) - r * _pick(kb, idx)
+    cos_b = np.where(found, bx, cu)
+    sin_b = np.where(found, by, su)
+    ca = oa + length * cos_b - r * _pick(ka, idx)
+    cb = ob + length * sin_b - r * _pick(kb, idx)
     return phi_best, found, np.zeros_like(found), ca, cb, plane[idx[..., 0]]
 
 

@@ -1298,9 +1298,19 @@ def stability_margin(posture, geometry, *, gravity_m_s2: float = EARTH_GRAVITY_M
     d0, eta_nom = _nominal_stability(geometry)
     polygon = support_polygon(contacts, cyclic_order=ROCKER_BOGIE_CYCLIC_ORDER)
     margin = support_polygon_margin(polygon, com)
-    angles = thesis_angle_margin(polygon, com, force, nominal_angles_rad=np.broadcast_to(eta_nom, contacts.shape[:-1]))
     fa = force_angle_stability(polygon, com, force, moment_nm=moment)
-    edge_start = np.asarray(angles.edge_index)
+    if moment is None:
+        # Without an external moment the thesis's eta_i are these force angles (see thesis_angle_margin): the
+        # ratio to the nominal angle of the edge's starting contact, minimum over the edges.
+        ratios = np.asarray(fa.angles_rad) / eta_nom
+        edge_start = np.where(np.asarray(fa.degenerate), -1, np.argmin(ratios, axis=-1))
+        thesis_margin = np.where(np.asarray(fa.degenerate), 0.0,
+                                 np.take_along_axis(ratios, np.maximum(edge_start, 0)[..., None], -1)[..., 0])
+    else:
+        angles = thesis_angle_margin(polygon, com, force,
+                                     nominal_angles_rad=np.broadcast_to(eta_nom, contacts.shape[:-1]))
+        edge_start = np.asarray(angles.edge_index)
+        thesis_margin = np.asarray(angles.margin)
     nxt = np.asarray(polygon.next_vertex)
     edge_end = np.where(edge_start >= 0, np.take_along_axis(nxt, np.maximum(edge_start, 0)[..., None], -1)[..., 0],
                         -1)
@@ -1308,7 +1318,7 @@ def stability_margin(posture, geometry, *, gravity_m_s2: float = EARTH_GRAVITY_M
         "support_margin": np.asarray(margin.margin_m) / d0,
         "support_distance_m": np.asarray(margin.margin_m),
         "signed_support_distance_m": np.asarray(margin.signed_margin_m),
-        "force_angle_margin": np.asarray(angles.margin),
+        "force_angle_margin": thesis_margin,
         "force_angle_rad": np.asarray(fa.min_angle_rad),
         "force_angle_measure": np.asarray(fa.measure),
         "tipping_edge": np.stack([edge_start, edge_end], -1),
