@@ -401,9 +401,9 @@ def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, contro
     path_step_m : float
         Spacing of the precomputed posture table along the path, m.
     hold_start : bool
-        Start the controller from the torques that hold the rover at rest at its nominal start (the power-optimal
-        static distribution of 3.4, :func:`rover_model.statics.solve_statics`), as a rover that was parked there;
-        zero torques otherwise (or where no static equilibrium exists).
+        Start the controller from the torques that hold the rover at rest at its nominal start (the static
+        distribution of least slip ratio, :func:`rover_model.statics.solve_statics` with ``objective="traction"``),
+        as a rover that was parked there; zero torques otherwise (or where no static equilibrium exists).
 
     Returns
     -------
