@@ -682,18 +682,17 @@ class _SideSolver:
         eta_hi = np.maximum(np.maximum(e[0], e[1]), np.maximum(e[2], e[3]))
         return _sections(self.terrain, fr, d_side, self.sg.offsets, a_lo, a_hi, eta_lo, eta_hi)
 
-    def _sweep(self, fr, d_side, oa, ob, length, phi_up, direction, span, prev_phi, prev_n):
-        """A sweep: narrow about prev_phi where given, falling back to the full range where that fails."""
+    def _sweep(self, fr, d_side, oa, ob, length, phi_up, direction, span, prev_phi):
+        """A sweep: narrow about prev_phi where given, falling back to the full range where that fails.
+
+        The plane model takes the facets under the circle at prev_phi (at mid-range on the first iteration).
+        """
         r = self.sg.r
         if self.contact == "plane":
             guess = prev_phi if prev_phi is not None else phi_up + direction * SWEEP_HALF_RANGE_RAD
-            out = None
-            for _ in range(1):
-                lines, plane = _plane_lines(self.terrain, fr, d_side, self.sg.offsets, oa + length * np.cos(guess),
-                                            ob + length * np.sin(guess), r)
-                out = _plane_sweep(lines, plane, oa, ob, length, phi_up, direction, span, r)
-                guess = out[0]
-            return out
+            lines, plane = _plane_lines(self.terrain, fr, d_side, self.sg.offsets, oa + length * np.cos(guess),
+                                        ob + length * np.sin(guess), r)
+            return _plane_sweep(lines, plane, oa, ob, length, phi_up, direction, span, r)
         if prev_phi is not None:
             n_up = prev_phi - direction * _NARROW_RAD
             lo, hi = _arc_a_range(oa, length, n_up, prev_phi + direction * _NARROW_RAD, r)
@@ -721,21 +720,12 @@ class _SideSolver:
         d_side = np.stack([d, d + sg.track], -1)                  # (N, S)
         status = np.zeros((n, 2), dtype=np.int64)
         sol = _SideSolution()
-        normals = None if prev is None else [_unit(prev.ra - prev.contacts[0][0], prev.rb - prev.contacts[0][1]),
-                                             _unit(prev.ma - prev.contacts[1][0], prev.mb - prev.contacts[1][1]),
-                                             _unit(prev.fa - prev.contacts[2][0], prev.fb - prev.contacts[2][1])]
-        # Middle wheel lowered onto the ground (2-9).
+        # Middle wheel lowered onto the ground (2-9); the plane model takes the facets under the previous
+        # iteration's centre (a first guess one radius above the ground on the first iteration).
         if self.contact == "plane":
-            if prev is None:
-                guess_b = _ground_guess_b(self.terrain, fr, a_mid, d_side) + r
-                na, nb = np.zeros_like(a_mid), np.ones_like(a_mid)
-            else:
-                guess_b = prev.mb
-                na, nb = normals[1]
-            for _ in range(1):
-                lines, plane = _plane_lines(self.terrain, fr, d_side, sg.offsets, a_mid, guess_b, r)
-                mb, mca, mcb, mpl = _plane_lower(lines, plane, a_mid, r)
-                guess_b = mb
+            guess_b = _ground_guess_b(self.terrain, fr, a_mid, d_side) + r if prev is None else prev.mb
+            lines, plane = _plane_lines(self.terrain, fr, d_side, sg.offsets, a_mid, guess_b, r)
+            mb, mca, mcb, mpl = _plane_lower(lines, plane, a_mid, r)
         else:
             sec = self._exact(fr, d_side, a_mid - r, a_mid + r)
             mb, mca, mcb, mpl = _lower_onto(sec, a_mid, r)
@@ -746,8 +736,7 @@ class _SideSolver:
         phi_nom = sg.theta2_nom + sg.bogie_phi0
         up = np.full((n, 2), phi_nom + SWEEP_HALF_RANGE_RAD)
         phi_f, found, blocked, fca, fcb, fpl = self._sweep(
-            fr, d_side, a_mid, mb, sg.bogie_len, up, -1.0, span,
-            None if prev is None else prev.phi_f, None if prev is None else normals[2])
+            fr, d_side, a_mid, mb, sg.bogie_len, up, -1.0, span, None if prev is None else prev.phi_f)
         status[(status == 0) & blocked] = PostureStatus.BLOCKED
         status[(status == 0) & ~found] = PostureStatus.NO_CONTACT
         theta2 = phi_f - sg.bogie_phi0
@@ -757,8 +746,7 @@ class _SideSolver:
         phi_nom_r = sg.theta1_nom + sg.rocker_phi0
         up_r = np.full((n, 2), phi_nom_r - SWEEP_HALF_RANGE_RAD)
         phi_r, found, blocked, rca, rcb, rpl = self._sweep(
-            fr, d_side, ba, bb, sg.rocker_len, up_r, 1.0, span,
-            None if prev is None else prev.phi_r, None if prev is None else normals[0])
+            fr, d_side, ba, bb, sg.rocker_len, up_r, 1.0, span, None if prev is None else prev.phi_r)
         status[(status == 0) & blocked] = PostureStatus.BLOCKED
         status[(status == 0) & ~found] = PostureStatus.NO_CONTACT
         theta1 = phi_r - sg.rocker_phi0
@@ -807,12 +795,6 @@ class _Store(_SideSolution):
             else:
                 setattr(out, name, getattr(self, name)[idx])
         return out
-
-
-def _unit(a, b):
-    norm = np.hypot(a, b)
-    norm = np.where(norm > _EPS, norm, 1.0)
-    return a / norm, b / norm
 
 
 def _ground_guess_b(terrain: Terrain, fr: _Frames, a, d_side):

@@ -207,14 +207,21 @@ def _posture_arrays(posture):
     return single, arr
 
 
-def _per_wheel(name: str, value, n: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+def _wheel_values(name: str, value, n: int) -> np.ndarray:
+    """``value`` broadcast to (n, 6) finite per-wheel values (a scalar, 6 values in wheel order, or (n, 6))."""
     try:
-        arr = np.broadcast_to(arr, (n, 6))
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n, 6))
     except ValueError:
         raise StaticsError(f"{name} must be a scalar, 6 values (wheel order) or (N, 6); got shape "
                            f"{np.shape(value)}") from None
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+    if not np.all(np.isfinite(arr)):
+        raise StaticsError(f"{name} must be finite for every wheel; got {np.asarray(value)!r}")
+    return arr
+
+
+def _per_wheel(name: str, value, n: int) -> np.ndarray:
+    arr = _wheel_values(name, value, n)
+    if np.any(arr <= 0.0):
         raise StaticsError(f"{name} must be finite and > 0 for every wheel; got {np.asarray(value)!r}")
     return arr
 
@@ -392,7 +399,8 @@ def solve_statics(terrain, geometry: RoverGeometry, posture, *, mu=0.6, objectiv
     def arr_ok(name):
         return arr(name)[fill]
 
-    loads = _side_loads(geometry, arr_ok, _wrench("wrench", wrench, n)[fill], gravity_m_s2)
+    ext = _wrench("wrench", wrench, n)[fill]
+    loads = _side_loads(geometry, arr_ok, ext, gravity_m_s2)
     dist = torque_distribution(loads.sides, loads.force_x_n, loads.force_z_n, loads.moment_y_nm,
                                mu=mu[fill].reshape(n, 2, 3), tau_sat_nm=tau_sat, objective=objective,
                                power_weights_w_per_nm2=weights.reshape(2, 3))
@@ -411,7 +419,6 @@ def solve_statics(terrain, geometry: RoverGeometry, posture, *, mu=0.6, objectiv
     com = loads.center_of_mass_m
     weight = np.zeros((n, 3))
     weight[:, 2] = -geometry.total_mass_kg * float(gravity_m_s2)
-    ext = _wrench("wrench", wrench, n)[fill]
     res_f = contact.sum(1) + weight + ext[:, :3]
     res_m = (np.cross(arr_ok("contact_points_m") - body[:, None], contact).sum(1) + np.cross(com - body, weight)
              + ext[:, 3:])
@@ -473,23 +480,11 @@ def planar_response(geometry: RoverGeometry, posture, torques_nm, *, mu_static=0
     """
     single, arr = _posture_arrays(posture)
     n = arr("roll_rad").shape[0]
-    tau = np.asarray(torques_nm, dtype=float)
-    try:
-        tau = np.broadcast_to(tau, (n, 6))
-    except ValueError:
-        raise StaticsError(f"torques_nm must be 6 values (wheel order) or (N, 6); got shape {np.shape(torques_nm)}"
-                           ) from None
-    if not np.all(np.isfinite(tau)):
-        raise StaticsError(f"torques_nm must be finite; got {torques_nm!r}")
+    tau = _wheel_values("torques_nm", torques_nm, n)
     loads = side_loads(geometry, posture, wrench=wrench, gravity_m_s2=gravity_m_s2)
 
     def per_side(name, value):
-        try:
-            v = np.broadcast_to(np.asarray(value, dtype=float), (n, 6))
-        except ValueError:
-            raise StaticsError(f"{name} must be a scalar, 6 values (wheel order) or (N, 6); got shape "
-                               f"{np.shape(value)}") from None
-        return v.reshape(n, 2, 3)
+        return _wheel_values(name, value, n).reshape(n, 2, 3)
 
     inertia = None if wheel_inertia_kgm2 is None else per_side("wheel_inertia_kgm2", wheel_inertia_kgm2)
     resp = _planar_response(loads.sides, tau.reshape(n, 2, 3), loads.force_z_n, loads.moment_y_nm,

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -336,9 +336,10 @@ def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
     if not ok.any():
         raise RoverModelError(f"task {task.name!r}: no posture anywhere along the path")
     fill = np.where(ok, np.arange(s.size), np.nonzero(ok)[0][0])
-    sub = solve_posture_batch(task.terrain, task.geometry, (task.start_x_m + s * c)[fill],
-                              (task.start_y_m + s * sn)[fill], np.full(s.shape, task.heading_rad)) if not ok.all() \
-        else batch
+    # Rows without a posture take the first solved one's values (they are masked by ``ok``), not a second solve.
+    sub = batch if ok.all() else replace(batch, **{
+        f.name: getattr(batch, f.name)[fill] for f in fields(batch)
+        if isinstance(getattr(batch, f.name), np.ndarray) and getattr(batch, f.name).shape[:1] == s.shape})
     loads = side_loads(task.geometry, sub, gravity_m_s2=task.gravity_m_s2)
     stab = stability_margin(sub, task.geometry, gravity_m_s2=task.gravity_m_s2)
     # Rolling gain: wheel centre velocity along its ground tangent per unit of s.
