@@ -38,16 +38,14 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from rover_model import terrain as terrain_mod
 from rover_model.errors import RoverModelError
-from rover_model.geometry import RoverGeometry, preset
+from rover_model.geometry import RoverGeometry
 from rover_model.kinematics import quaternion_xyzw, solve_posture_batch
-from rover_model.motor import FSRL_MOTORS, MotorParams
 from rover_model.planar import PlanarSide, WheelState, planar_response
-from rover_model.stability import EARTH_GRAVITY_M_S2, stability_margin
+from rover_model.stability import stability_margin
 from rover_model.statics import side_loads
-from rover_model.terrain import Terrain
 from rover_traction.controller import WheelMeasurements
+from rover_traction.tasks import TASK_NAMES, Task, make_task
 
 __all__ = ["Outcome", "Task", "SensorParams", "Randomisation", "TrialResults", "Trace", "SimulationResult",
            "Readings", "RoverSimulator", "TASK_NAMES", "make_task", "simulate", "wheel_inertia_kgm2"]
@@ -65,65 +63,6 @@ class Outcome(enum.IntEnum):
     TIPPED = 3
     TIMEOUT = 4
     NO_POSTURE = 5
-
-
-@dataclass(frozen=True)
-class Task:
-    """A straight drive over a terrain.
-
-    Attributes
-    ----------
-    name : str
-    terrain : Terrain
-    geometry : RoverGeometry
-    start_x_m, start_y_m, heading_rad : float
-        Start of the right middle wheel's centre and the heading.
-    goal_distance_m : float
-        Distance along the heading to reach, m.
-    time_limit_s : float
-        Time allowed, s.
-    mu_static, mu_dynamic : float
-        Nominal wheel-ground friction (``0 < mu_dynamic <= mu_static``).
-    desired_wheel_speed_rad_s : float
-        Wheel speed asked of the controller, rad/s (0.5 rad/s is 2.5 cm/s for the lab rover's wheels).
-    gravity_m_s2 : float
-    stall_time_s : float
-        A trial that advances less than 1 mm in this time has stalled, s.
-    slide_back_m : float
-        A trial this far behind its start has slid back, m.
-    motors : tuple of 6 MotorParams
-        Nominal wheel motors (wheel order).
-    """
-
-    name: str
-    terrain: Terrain
-    geometry: RoverGeometry
-    start_x_m: float
-    start_y_m: float
-    heading_rad: float
-    goal_distance_m: float
-    time_limit_s: float
-    mu_static: float = 0.6
-    mu_dynamic: float = 0.5
-    desired_wheel_speed_rad_s: float = 0.5
-    gravity_m_s2: float = EARTH_GRAVITY_M_S2
-    stall_time_s: float = 8.0
-    slide_back_m: float = 0.02
-    motors: tuple = FSRL_MOTORS
-
-    def __post_init__(self) -> None:
-        for name in ("goal_distance_m", "time_limit_s", "mu_static", "mu_dynamic", "gravity_m_s2", "stall_time_s",
-                     "slide_back_m"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value > 0):
-                raise RoverModelError(f"Task.{name} must be a finite number > 0; got {value!r}")
-        if self.mu_dynamic > self.mu_static:
-            raise RoverModelError(f"Task.mu_dynamic ({self.mu_dynamic}) must not exceed mu_static ({self.mu_static})")
-        for name in ("start_x_m", "start_y_m", "heading_rad", "desired_wheel_speed_rad_s"):
-            if not math.isfinite(float(getattr(self, name))):
-                raise RoverModelError(f"Task.{name} must be finite")
-        if len(self.motors) != 6 or not all(isinstance(m, MotorParams) for m in self.motors):
-            raise RoverModelError("Task.motors must be six MotorParams in wheel order")
 
 
 @dataclass(frozen=True)
@@ -235,62 +174,6 @@ class SimulationResult:
     control_rate_hz: float
     seed: int
     steps: int = field(default=0)
-
-
-# ---------------------------------------------------------------------------------------------------- tasks
-TASK_NAMES = ("flat", "slope18", "step_then_slope", "mars", "custom")
-
-
-def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: float = 20.0,
-              step_height_m: float = 0.0762, **overrides) -> Task:
-    """A named task: ``flat``, ``slope18`` (5.3.2.1: 18 degrees, mu_s = 0.33), ``step_then_slope`` (5.3.2.2,
-    figure 5-7), ``mars`` (the 5.2.2 platform, north across the ditch) or ``custom`` (a step of ``step_height_m``
-    then a slope of ``slope_deg``; a zero step or slope leaves it out). ``overrides`` replace Task fields."""
-    g = geometry or preset("fsrl")
-    h = g.wheel_radius_m / 2.0
-    width = max(1.0, 4.0 * g.track_width_m)
-    y0 = width / 2.0 - g.track_width_m / 2.0
-    back = g.wheelbase_m + 3.0 * g.wheel_radius_m            # room behind the middle wheel for the rear wheel
-    if name == "flat":
-        t = terrain_mod.flat(2.5, width, spacing_m=h)
-        base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=1.0, time_limit_s=60.0)
-    elif name == "slope18":
-        t = terrain_mod.slope(math.radians(18.0), length_m=2.0, width_m=width, spacing_m=h)
-        base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=0.5, time_limit_s=60.0,
-                    mu_static=0.33, mu_dynamic=0.28)
-    elif name in ("step_then_slope", "custom"):
-        if name == "step_then_slope":
-            t = terrain_mod.step_then_slope(width_m=width, spacing_m=h)
-            slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0))
-        else:
-            if slope_deg < 0 or step_height_m < 0:
-                raise RoverModelError("custom tasks take slope_deg >= 0 and step_height_m >= 0")
-            if slope_deg > 0:
-                t = terrain_mod.step_then_slope(step_height_m=step_height_m,
-                                                slope_angle_rad=math.radians(slope_deg), slope_rise_m=0.15,
-                                                width_m=width, spacing_m=h)
-                slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(slope_deg))
-            elif step_height_m > 0:
-                x_step = round(0.6 / h) * h
-                t = terrain_mod.step(step_height_m, x_step_m=x_step, length_m=2.5, width_m=width, spacing_m=h)
-                slope_end = x_step
-            else:
-                t = terrain_mod.flat(2.5, width, spacing_m=h)
-                slope_end = 0.6
-        start = 0.6 - 0.05 - g.nominal.front_axle_m[0] - g.wheel_radius_m     # front wheel just before the step
-        start = max(start, back)
-        # Goal: the rear wheel's footprint past the top of the slope (or the step).
-        goal = slope_end - g.nominal.rear_axle_m[0] + 2.0 * g.wheel_radius_m + 0.02 - start
-        base = dict(start_x_m=start, start_y_m=y0, heading_rad=0.0, goal_distance_m=goal, time_limit_s=120.0)
-    elif name == "mars":
-        t = terrain_mod.mars_platform(spacing_m=h)
-        base = dict(start_x_m=0.5 + g.track_width_m / 2, start_y_m=back, heading_rad=math.pi / 2,
-                    goal_distance_m=1.5, time_limit_s=120.0)
-    else:
-        raise RoverModelError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
-    base.update(overrides)
-    base.setdefault("name", name)
-    return Task(terrain=t, geometry=g, **base)
 
 
 def _holding_torques(task: Task) -> np.ndarray:
