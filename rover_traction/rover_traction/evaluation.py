@@ -811,6 +811,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="time limit of every task, s (default: the task's own)")
     p.add_argument("--goal-distance-m", type=_positive, default=None,
                    help="distance to the goal of every task, m (default: the task's own)")
+    p.add_argument("--friction-margin", type=_positive, default=None,
+                   help="set every task's static friction to this multiple of the most the rover needs to stand "
+                        "anywhere on its path (static torque distribution of least slip ratio); the thesis's 18 "
+                        "degree slope had 1.016 (mu_s = 0.33 against tan 18 deg); default: each task's own friction")
     p.add_argument("--no-randomisation", action="store_true",
                    help="identical trials: no friction, start or motor variations and no sensor noise")
     custom = p.add_argument_group("custom task", "course of --task custom")
@@ -846,7 +850,11 @@ def _build_tasks(args: argparse.Namespace, geometry: RoverGeometry) -> list[Task
         # Keep the default ratio of dynamic to static friction.
         defaults = {f.name: f.default for f in dataclasses.fields(Task)}
         custom["mu_dynamic"] = custom["mu_static"] * defaults["mu_dynamic"] / defaults["mu_static"]
+    if args.friction_margin is not None and ("mu_static" in custom or "mu_dynamic" in custom):
+        raise EvaluationError("--friction-margin sets the friction itself; drop --custom-mu-static/--custom-mu-dynamic")
     overrides = {}
+    if args.friction_margin is not None:
+        overrides["friction_margin"] = args.friction_margin
     if args.time_limit_s is not None:
         overrides["time_limit_s"] = args.time_limit_s
     if args.goal_distance_m is not None:

@@ -8,7 +8,9 @@ friction, geometry).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
 
 from rover_model import terrain as terrain_mod
 from rover_model.errors import RoverModelError
@@ -17,7 +19,7 @@ from rover_model.motor import FSRL_MOTORS, MotorParams
 from rover_model.stability import EARTH_GRAVITY_M_S2
 from rover_model.terrain import Terrain
 
-__all__ = ["Task", "TASK_NAMES", "make_task"]
+__all__ = ["Task", "TASK_NAMES", "make_task", "friction_requirement"]
 
 
 @dataclass(frozen=True)
@@ -81,24 +83,55 @@ class Task:
 
 
 # ---------------------------------------------------------------------------------------------------- tasks
-TASK_NAMES = ("flat", "slope18", "step_then_slope", "mars", "custom")
+TASK_NAMES = ("flat", "slope18", "slope18_verge", "step_then_slope", "mars", "custom")
+
+#: The thesis's margin of friction over need on its 18 degree slope (5.3.2.1: mu_s = 0.33 against tan 18 deg =
+#: 0.325, "the rover is on the verge of slipping"): mu_s / mu_required = 1.016.
+THESIS_FRICTION_MARGIN = 0.33 / math.tan(math.radians(18.0))
 
 
 def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: float = 20.0,
-              step_height_m: float = 0.0762, **overrides) -> Task:
-    """A named task: ``flat``, ``slope18`` (5.3.2.1: 18 degrees, mu_s = 0.33), ``step_then_slope`` (5.3.2.2,
-    figure 5-7), ``mars`` (the 5.2.2 platform, north across the ditch) or ``custom`` (a step of ``step_height_m``
-    then a slope of ``slope_deg``; a zero step or slope leaves it out). ``overrides`` replace Task fields."""
+              step_height_m: float = 0.0762, friction_margin: float | None = None, **overrides) -> Task:
+    """A named task.
+
+    Parameters
+    ----------
+    name : str
+        ``flat`` (1 m on level ground); ``slope18`` (5.3.2.1: an 18 degree slope with the thesis's mu_s = 0.33);
+        ``slope18_verge`` (the same slope with the friction "on the verge of slipping" as the thesis describes it
+        for its rover: mu_s = :data:`THESIS_FRICTION_MARGIN` times what this rover needs to stand on the slope,
+        :func:`friction_requirement`); ``step_then_slope`` (5.3.2.2, figure 5-7: a 3 in step then a 20 degree slope,
+        mu_s = 0.6); ``mars`` (the 5.2.2 platform, north across the ditch); ``custom`` (a step of
+        ``step_height_m`` then a slope of ``slope_deg``; a zero step or slope leaves it out).
+    geometry : RoverGeometry, optional
+        The rover (default the lab rover, ``preset("fsrl")``).
+    slope_deg, step_height_m : float
+        The ``custom`` course, degrees and m.
+    friction_margin : float, optional
+        If given, the static friction is this multiple of the most the rover needs anywhere along the path
+        (:func:`friction_requirement`), the dynamic one scaled with it; it replaces the task's own friction.
+    **overrides
+        Task fields to replace (applied last).
+
+    Returns
+    -------
+    Task
+    """
     g = geometry or preset("fsrl")
     h = g.wheel_radius_m / 2.0
     width = max(1.0, 4.0 * g.track_width_m)
     y0 = width / 2.0 - g.track_width_m / 2.0
     back = g.wheelbase_m + 3.0 * g.wheel_radius_m            # room behind the middle wheel for the rear wheel
     if name == "flat":
-        t = terrain_mod.flat(2.5, width, spacing_m=h)
+        length = max(2.5, h * math.ceil((back + 1.0 + g.wheelbase_m + 4.0 * g.wheel_radius_m) / h))
+        t = terrain_mod.flat(length, width, spacing_m=h)
         base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=1.0, time_limit_s=60.0)
-    elif name == "slope18":
-        t = terrain_mod.slope(math.radians(18.0), length_m=2.0, width_m=width, spacing_m=h)
+    elif name in ("slope18", "slope18_verge"):
+        if name == "slope18_verge" and friction_margin is None:
+            friction_margin = THESIS_FRICTION_MARGIN
+        # Long enough for the front wheel to stay on the slope up to the goal (0.5 m).
+        length = max(2.0, h * math.ceil((back + 0.5 + g.wheelbase_m + 4.0 * g.wheel_radius_m) / h))
+        t = terrain_mod.slope(math.radians(18.0), length_m=length, width_m=width, spacing_m=h)
         base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=0.5, time_limit_s=60.0,
                     mu_static=0.33, mu_dynamic=0.28)
     elif name in ("step_then_slope", "custom"):
@@ -131,6 +164,66 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
                     goal_distance_m=1.5, time_limit_s=120.0)
     else:
         raise RoverModelError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
-    base.update(overrides)
     base.setdefault("name", name)
-    return Task(terrain=t, geometry=g, **base)
+    task = Task(terrain=t, geometry=g, **{**base, **overrides})
+    if friction_margin is not None:
+        if not (math.isfinite(friction_margin) and friction_margin > 0):
+            raise RoverModelError(f"friction_margin must be a finite number > 0; got {friction_margin!r}")
+        _, need = friction_requirement(task)
+        if not np.all(np.isfinite(need)):
+            raise RoverModelError(f"task {task.name!r}: no static equilibrium at some point of the path at any "
+                                  "friction, so no friction margin can be set")
+        mu_s = friction_margin * float(need.max())
+        ratio = task.mu_dynamic / task.mu_static
+        task = replace(task, mu_static=mu_s, mu_dynamic=mu_s * ratio)
+        if overrides:
+            task = replace(task, **overrides)
+    return task
+
+
+def friction_requirement(task: Task, *, spacing_m: float = 0.005, contact: str = "exact"):
+    """The least friction coefficient with which the rover can stand still at each point of a task's path.
+
+    At each pose the static torque distribution of least largest slip ratio (3.4, objective ``"traction"`` of
+    :func:`rover_model.statics.solve_statics`, solved with a friction coefficient so large that it never binds)
+    gives ``max_i |T_i| / N_i``: the rover can hold (and creep forward from) that pose exactly when the wheel-ground
+    friction is at least that.
+
+    Parameters
+    ----------
+    task : Task
+    spacing_m : float
+        Spacing of the poses along the path, m (from the start to the goal).
+    contact : {"exact", "plane"}
+        Contact model of the inverse kinematics.
+
+    Returns
+    -------
+    distance_m : ndarray (S,)
+        Distance of each pose from the start along the heading, m.
+    mu_required : ndarray (S,)
+        Least static friction coefficient, ``inf`` where no equilibrium exists at any friction (a wheel lifts or
+        a motor saturates) or no posture exists.
+    """
+    from rover_model.kinematics import solve_posture_batch
+    from rover_model.statics import solve_statics
+
+    if not (math.isfinite(spacing_m) and spacing_m > 0):
+        raise RoverModelError(f"spacing_m must be > 0 m; got {spacing_m!r}")
+    d = np.arange(0.0, task.goal_distance_m + 0.5 * spacing_m, spacing_m)
+    c, s = math.cos(task.heading_rad), math.sin(task.heading_rad)
+    batch = solve_posture_batch(task.terrain, task.geometry, task.start_x_m + d * c, task.start_y_m + d * s,
+                                np.full(d.shape, task.heading_rad), contact=contact)
+    mu = np.full(d.shape, np.inf)
+    ok = np.flatnonzero(batch.ok)
+    if ok.size == 0:
+        return d, mu
+    sub = replace(batch, **{f.name: getattr(batch, f.name)[ok] for f in fields(batch)
+                            if isinstance(getattr(batch, f.name), np.ndarray)
+                            and getattr(batch, f.name).shape[:1] == d.shape})
+    big_mu = 50.0
+    res = solve_statics(task.terrain, task.geometry, sub, mu=big_mu, objective="traction",
+                        gravity_m_s2=task.gravity_m_s2, motors=task.motors)
+    feasible = np.asarray(res.feasible)
+    mu[ok[feasible]] = np.asarray(res.max_slip_ratio)[feasible] * big_mu
+    return d, mu
