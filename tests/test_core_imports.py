@@ -1,5 +1,9 @@
 """The core libraries ``rover_model`` and ``rover_traction`` never need ROS.
 
+The one exception is a package's ROS node module, named ``<concept>_node``
+(``rover_traction.traction_controller_node``): it is the thin rclpy wrapper that
+``ros2 run`` starts, is imported by nothing else, and is left out of the walk.
+
 Each check runs in a fresh interpreter (``sys.executable``, the venv's under
 ``scripts/test.sh``, where rclpy *is* installed), so modules loaded by other
 tests cannot hide an import.
@@ -57,7 +61,7 @@ package = importlib.import_module(name)
 modules = [name]
 for info in pkgutil.walk_packages(package.__path__, name + '.',
                                   onerror=lambda n: errors.setdefault(n, repr(sys.exc_info()[1]))):
-    if info.name.rsplit('.', 1)[-1] == '__main__':
+    if info.name.rsplit('.', 1)[-1] == '__main__' or info.name.endswith('_node'):
         continue
     modules.append(info.name)
     try:
@@ -141,7 +145,8 @@ def test_every_module_imports_without_ros(package):
     assert result['errors'] == {}, f'modules of {package} that fail to import without ROS: {result["errors"]}'
     assert result['ros_loaded'] == []
     # walk_packages must have reached every module file (no module left untested).
-    expected = {name for name in _module_files(package) if not name.endswith('.__main__')}
+    expected = {name for name in _module_files(package)
+                if not name.endswith('.__main__') and not name.endswith('_node')}
     assert set(result['modules']) == expected
 
 

@@ -97,7 +97,8 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
     Parameters
     ----------
     name : str
-        ``flat`` (1 m on level ground); ``slope18`` (5.3.2.1: an 18 degree slope with the thesis's mu_s = 0.33);
+        ``flat`` (1 m on level ground); ``slope18`` (5.3.2.1: from level ground up an 18 degree slope rising
+        0.15 m, with the thesis's mu_s = 0.33 and mu_d = 0.28);
         ``slope18_verge`` (the same slope with the friction "on the verge of slipping" as the thesis describes it
         for its rover: mu_s = :data:`THESIS_FRICTION_MARGIN` times what this rover needs to stand on the slope,
         :func:`friction_requirement`); ``step_then_slope`` (5.3.2.2, figure 5-7: a 3 in step then a 20 degree slope,
@@ -126,15 +127,14 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
         length = max(2.5, h * math.ceil((back + 1.0 + g.wheelbase_m + 4.0 * g.wheel_radius_m) / h))
         t = terrain_mod.flat(length, width, spacing_m=h)
         base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=1.0, time_limit_s=60.0)
-    elif name in ("slope18", "slope18_verge"):
-        if name == "slope18_verge" and friction_margin is None:
-            friction_margin = THESIS_FRICTION_MARGIN
-        # Long enough for the front wheel to stay on the slope up to the goal (0.5 m).
-        length = max(2.0, h * math.ceil((back + 0.5 + g.wheelbase_m + 4.0 * g.wheel_radius_m) / h))
-        t = terrain_mod.slope(math.radians(18.0), length_m=length, width_m=width, spacing_m=h)
-        base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=0.5, time_limit_s=60.0,
-                    mu_static=0.33, mu_dynamic=0.28)
-    elif name in ("step_then_slope", "custom"):
+    elif name in ("slope18", "slope18_verge", "step_then_slope", "custom"):
+        friction = {}
+        if name in ("slope18", "slope18_verge"):
+            # 5.3.2.1: from level ground up an 18 degree slope to a plateau 0.15 m higher.
+            slope_deg, step_height_m = 18.0, 0.0
+            friction = dict(mu_static=0.33, mu_dynamic=0.28)
+            if name == "slope18_verge" and friction_margin is None:
+                friction_margin = THESIS_FRICTION_MARGIN
         if name == "step_then_slope":
             t = terrain_mod.step_then_slope(width_m=width, spacing_m=h)
             slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0))
@@ -157,7 +157,8 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
         start = max(start, back)
         # Goal: the rear wheel's footprint past the top of the slope (or the step).
         goal = slope_end - g.nominal.rear_axle_m[0] + 2.0 * g.wheel_radius_m + 0.02 - start
-        base = dict(start_x_m=start, start_y_m=y0, heading_rad=0.0, goal_distance_m=goal, time_limit_s=120.0)
+        base = dict(start_x_m=start, start_y_m=y0, heading_rad=0.0, goal_distance_m=goal, time_limit_s=120.0,
+                    **friction)
     elif name == "mars":
         t = terrain_mod.mars_platform(spacing_m=h)
         base = dict(start_x_m=0.5 + g.track_width_m / 2, start_y_m=back, heading_rad=math.pi / 2,

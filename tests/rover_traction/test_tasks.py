@@ -65,8 +65,8 @@ def test_friction_margin_and_overrides():
 
 @pytest.mark.parametrize("name", TASK_NAMES)
 def test_every_named_task_has_a_posture_and_an_equilibrium_all_along(name):
-    """The named courses are sized for the lab rover; flat and the 18 degree slope also fit LSR-1."""
-    for geometry in (preset("fsrl"), preset("lsr1")) if name in ("flat", "slope18") else (preset("fsrl"),):
+    """The named courses are sized for the lab rover; flat ground also fits LSR-1."""
+    for geometry in (preset("fsrl"), preset("lsr1")) if name == "flat" else (preset("fsrl"),):
         task = make_task(name, geometry=geometry)
         assert task.goal_distance_m > 0 and task.mu_dynamic <= task.mu_static
         _, need = friction_requirement(task, spacing_m=0.05)

@@ -1,0 +1,696 @@
+"""``traction_controller``: run a traction controller on ``/joint_states`` and command the wheel torques.
+
+The node is event-driven: every ``/joint_states`` message is one tachometer sample and gives one controller
+step and one torque command on ``/wheel_effort_controller/commands`` (six torques, N m, wheel order).  A
+simulator can therefore run it in lockstep: publish a sample, wait for the command, integrate, repeat.
+
+Data flow: ``sensor_msgs/JointState`` -> wheel velocities (rad/s, matched by joint name,
+:func:`rover_msgs_py.conversions.joint_values`) -> :meth:`TractionController.step` of the active controller
+(:func:`rover_traction.controller.make_controller`) -> :func:`rover_msgs_py.conversions.torques_to_command`.
+Topics, message types and QoS profiles are those of :data:`rover_msgs_py.interface.TOPICS`.
+
+Desired wheel speeds
+--------------------
+Skid steering from the last ``/cmd_vel`` (``linear.x`` = v in m/s, ``angular.z`` = w in rad/s, REP 103: positive
+w turns left): the right wheels get ``(v - w b / 2) / r`` and the left wheels ``(v + w b / 2) / r`` rad/s, with
+``b`` the track width and ``r`` the wheel radius of the ``geometry``.  Before the first ``/cmd_vel`` every wheel
+gets ``default_speed_m_s / r``.  With ``cmd_vel_timeout_s`` > 0, a ``/cmd_vel`` older than that on the node's
+clock (sim time when ``use_sim_time`` is true) gives zero desired speeds until the next one.
+
+Control period
+--------------
+The period ``dt`` of a step is the difference of the header stamps of two consecutive valid samples (sim time
+when the simulator stamps with it).  The controller *restarts* on
+
+* the first sample, and the first after the watchdog fired;
+* a sample whose stamp is not later than the previous one (``dt <= 0``: a repeated sample, a clock reset);
+* a gap longer than ``max_period_s`` (the integration of a PI over a long gap would be wrong).
+
+A restart resets the controller with the torques last commanded (bumpless: a PI then outputs exactly them,
+the fuzzy controller adds one torque change to them) and steps it with the nominal ``control_period_s``.
+Before its first step a controller is reset with zero torques.  Samples must therefore be stamped: unstamped
+samples (all zero) restart the controller at each sample.
+
+Switching controllers and gains
+-------------------------------
+``controller`` and the gains can be set while the rover drives (``ros2 param set /traction_controller
+controller pi``, the standard ``SetParameters`` service).  The new controller (or the active one with its new
+gains) is built and reset with the torques last commanded, and the next sample steps it: the switch takes
+effect within one control period and is logged (INFO, from what to what, the node's clock and the last sample's
+stamp).  Values that do not give a controller are refused with the reason the parameter dataclasses
+(:class:`~rover_traction.pi.PIParams`, :class:`~rover_traction.fuzzy.FuzzyParams`) or
+:func:`~rover_traction.controller.make_controller` give, and change nothing.  Gains of the inactive
+controller are validated and kept for the next switch.
+
+Safety
+------
+A watchdog on the steady clock (it keeps running when a simulator's ``/clock`` stops) checks every
+:data:`WATCHDOG_PERIOD_S` the age of the last valid sample.  Once a sample (valid or not) has arrived, an age
+above ``joint_states_timeout_s`` makes the node command zero torque (once on entering that state, then every
+:data:`ZERO_REPEAT_PERIOD_S`), reset the controller to zero torques, log a WARN and report ERROR
+``joint_states stale`` on ``/diagnostics``.  The next valid sample restarts the controller from zero torques.
+Before any sample nothing is commanded.  A sample that cannot be used (a wheel joint missing or listed twice,
+velocities not as many as names, a non-finite wheel velocity or stamp) gives no step and no command, a
+throttled WARN and a WARN status; if only such samples arrive, the watchdog zeroes the torques.  A malformed
+``/cmd_vel`` (non-finite) is ignored the same way; the previous one stays in force.
+
+Diagnostics
+-----------
+Every ``diagnostics_period_s`` one ``diagnostic_msgs/DiagnosticStatus`` named ``"<node name>: traction
+controller"``: OK while controlling, WARN before the first sample or after a malformed sample, ERROR while the
+watchdog holds zero torque.  Keys (:data:`~rover_msgs_py.interface.CONTROLLER_DIAGNOSTIC_KEYS` first):
+``controller``, ``command_age_s`` (steady-clock age of the last command published, s), ``joint_states_age_s``
+(of the last valid sample, s), ``steps``, ``switches``, ``restarts`` (dt <= 0 or gaps), ``stale_events``,
+``bad_samples``, ``bad_cmd_vel``, ``period_s`` (last measured ``dt``), ``mean_period_s`` (mean ``dt`` since the
+previous status), ``control_period_s`` (nominal), ``desired_right_rad_s``, ``desired_left_rad_s``,
+``cmd_vel_speed_m_s``, ``cmd_vel_yaw_rate_rad_s``, ``cmd_vel_age_s``, ``cmd_vel_timed_out``, ``torques_nm``,
+``geometry``, ``last_error``.  Ages and periods not yet defined are ``nan``.
+
+Parameters
+----------
+``controller`` (string, default ``"fuzzy"``)
+    Active controller: ``fuzzy`` (thesis 4.4), ``pi`` (wheel speed PI) or ``off`` (zero torque).
+``geometry`` (string, default ``"fsrl"``)
+    A geometry preset (``fsrl``, ``lsr1``) or a geometry parameter file (YAML, ``RoverGeometry.save_yaml``);
+    gives the wheel radius and the track width of the skid steering.
+``default_speed_m_s`` (double, m/s, in [-5, 5], default 0.025)
+    Desired forward speed before any ``/cmd_vel`` (0.5 rad/s on the lab rover's 0.05 m wheels).
+``cmd_vel_timeout_s`` (double, s, in [0, 3600], default 0)
+    0: a ``/cmd_vel`` holds until the next; > 0: the desired speeds fall to zero when it is older.
+``control_period_s`` (double, s, in [0.0001, 1], default 0.01)
+    Nominal period, used for the step of a restart.
+``max_period_s`` (double, s, in [0.0001, 10], default 0.1, at least ``control_period_s``)
+    A longer gap between two samples' stamps restarts the controller.
+``joint_states_timeout_s`` (double, s, in [0.01, 60], default 0.5)
+    Age (steady clock) of the last valid sample beyond which zero torque is commanded.
+``diagnostics_period_s`` (double, s, in [0.05, 60], default 1, read-only)
+    Period of the status on ``/diagnostics`` (steady clock).
+``pi.kp_nm_s_per_rad`` (double, N m s/rad, in [0, 100], default 0.5), ``pi.ki_nm_per_rad`` (double, N m/rad, in
+[0, 1000], default 1.0), ``pi.max_torque_nm`` (double, N m, in [0, 100], default 100 oz-in = 0.706),
+``pi.anti_windup`` (string, ``conditional`` | ``back_calculation`` | ``none``), ``pi.tracking_time_s`` (double,
+s, in [0, 1000], default 0 = ``Kp / Ki``)
+    Fields of :class:`~rover_traction.pi.PIParams` (their rules: gains >= 0, not both 0, torque > 0).
+``fuzzy.tau_0_nm`` (double, N m, in [0, 100], default 0.01), ``fuzzy.omega_0_rad_s`` (double, rad/s, in [0, 100],
+default 0.1), ``fuzzy.max_torque_nm`` (double, N m, in [0, 100], default 0.706)
+    Fields of :class:`~rover_traction.fuzzy.FuzzyParams` (all > 0, ``tau_0`` at most the torque limit).
+
+The torque limits default to the lab rover's motors; set them for another rover (``lsr1``: 2.0 N m).
+``config/traction_controller.yaml`` (installed in ``share/rover_traction/config``) lists every parameter at its
+default.  A start-up value that is refused stops the node with the reason (exit status 1).
+
+Run with ``ros2 run rover_traction traction_controller`` (or the colcon-installed executable), e.g.
+``traction_controller --ros-args -p controller:=pi -p use_sim_time:=true``.  Unless
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set, discovery is kept to this
+machine (``LOCALHOST``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rover_model.errors import GeometryError, RoverModelError
+from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, joint_values, seconds_from_stamp,
+                                       torques_to_command, twist_to_velocity)
+from rover_msgs_py.errors import MessageError
+from rover_msgs_py.interface import (CMD_VEL_TOPIC, CONTROLLER_DIAGNOSTIC_KEYS, DIAGNOSTICS_TOPIC,
+                                     JOINT_STATES_TOPIC, N_WHEELS, TOPICS, WHEEL_EFFORT_COMMAND_TOPIC,
+                                     WHEEL_JOINTS)
+from rover_traction.controller import CONTROLLER_NAMES, TractionController, WheelMeasurements, make_controller
+from rover_traction.fuzzy import FuzzyParams
+from rover_traction.pi import ANTI_WINDUP_MODES, PIParams
+
+__all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "GainParameter", "GAIN_PARAMETERS",
+           "PARAMETER_DEFAULTS", "NodeSettings", "load_geometry", "desired_wheel_speeds",
+           "settings_from_parameters", "TractionControllerNode", "main"]
+
+#: Period of the watchdog's check of the sample age, s (steady clock).
+WATCHDOG_PERIOD_S = 0.05
+#: While the watchdog holds, zero torques are published again at this period, s.
+ZERO_REPEAT_PERIOD_S = 1.0
+#: Least interval between two log lines about the same kind of bad input, s.
+LOG_THROTTLE_S = 2.0
+
+_NS_PER_S = 1_000_000_000
+#: True for the right-side wheels, in wheel order.
+_RIGHT_WHEELS = np.array([joint.endswith("_right") for joint in WHEEL_JOINTS])
+
+
+@dataclass(frozen=True)
+class GainParameter:
+    """One field of a controller's parameter dataclass, exposed as a ROS parameter.
+
+    Attributes
+    ----------
+    controller : str
+        ``"pi"`` or ``"fuzzy"``; the parameter is named ``<controller>.<field>``.
+    field : str
+        Field of :class:`~rover_traction.pi.PIParams` or :class:`~rover_traction.fuzzy.FuzzyParams`.
+    description : str
+        Meaning and unit.
+    max_value : float or None
+        Upper end of the parameter's range (the lower end is 0); None for a string.
+    """
+
+    controller: str
+    field: str
+    description: str
+    max_value: float | None
+
+    @property
+    def name(self) -> str:
+        """ROS parameter name, ``<controller>.<field>``."""
+        return f"{self.controller}.{self.field}"
+
+
+_PARAMS_TYPES = {"pi": PIParams, "fuzzy": FuzzyParams}
+
+#: The gain parameters, by ROS parameter name; every scalar field of PIParams and FuzzyParams.
+GAIN_PARAMETERS: dict[str, GainParameter] = {g.name: g for g in (
+    GainParameter("pi", "kp_nm_s_per_rad", "PI proportional gain Kp, N m per rad/s of speed error (>= 0; Kp and "
+                  "Ki not both 0)", 100.0),
+    GainParameter("pi", "ki_nm_per_rad", "PI integral gain Ki, N m per rad of integrated speed error (>= 0)",
+                  1000.0),
+    GainParameter("pi", "max_torque_nm", "PI torque saturation of every wheel, N m (> 0)", 100.0),
+    GainParameter("pi", "anti_windup", "PI anti-windup: " + ", ".join(ANTI_WINDUP_MODES), None),
+    GainParameter("pi", "tracking_time_s", "PI back-calculation tracking time T_t, s (> 0; 0 means Kp / Ki)",
+                  1000.0),
+    GainParameter("fuzzy", "tau_0_nm", "fuzzy command set spacing tau_0: torque change per step of a full PS "
+                  "rule, N m (> 0, at most fuzzy.max_torque_nm)", 100.0),
+    GainParameter("fuzzy", "omega_0_rad_s", "fuzzy measurement set spacing omega_0: speed error of a fully "
+                  "'too fast' wheel, rad/s (> 0)", 100.0),
+    GainParameter("fuzzy", "max_torque_nm", "fuzzy torque saturation of every wheel, N m (> 0)", 100.0),
+)}
+
+for _controller, _type in _PARAMS_TYPES.items():  # every field exposed, no parameter without a field
+    _exposed = {g.field for g in GAIN_PARAMETERS.values() if g.controller == _controller}
+    if _exposed != {f.name for f in fields(_type)}:
+        raise ImportError(f"the {_controller} gain parameters {sorted(_exposed)} do not match the fields of "
+                          f"{_type.__name__}")
+
+
+def _gain_default(gain: GainParameter) -> Any:
+    value = getattr(_PARAMS_TYPES[gain.controller](), gain.field)
+    if gain.field == "tracking_time_s":
+        return 0.0 if value is None else float(value)
+    return value if isinstance(value, str) else float(value)
+
+
+#: Default of every parameter the node declares (``use_sim_time`` aside), by name.
+PARAMETER_DEFAULTS: dict[str, Any] = {
+    "controller": "fuzzy",
+    "geometry": "fsrl",
+    "default_speed_m_s": 0.025,
+    "cmd_vel_timeout_s": 0.0,
+    "control_period_s": 0.01,
+    "max_period_s": 0.1,
+    "joint_states_timeout_s": 0.5,
+    "diagnostics_period_s": 1.0,
+    **{name: _gain_default(gain) for name, gain in GAIN_PARAMETERS.items()},
+}
+
+# name -> (description with unit, (min, max)); doubles of the node itself.
+_RANGES = {
+    "default_speed_m_s": ("desired forward speed before any /cmd_vel, m/s", (-5.0, 5.0)),
+    "cmd_vel_timeout_s": ("age of /cmd_vel (node clock) beyond which the desired speeds are zero, s; 0 = a "
+                          "/cmd_vel holds until the next", (0.0, 3600.0)),
+    "control_period_s": ("nominal control period, used for the step of a restart, s", (0.0001, 1.0)),
+    "max_period_s": ("a longer gap between consecutive /joint_states stamps restarts the controller, s (at least "
+                     "control_period_s)", (0.0001, 10.0)),
+    "joint_states_timeout_s": ("age (steady clock) of the last valid /joint_states beyond which zero torque is "
+                               "commanded, s", (0.01, 60.0)),
+    "diagnostics_period_s": ("period of the /diagnostics status, s (steady clock)", (0.05, 60.0)),
+}
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """The node's parameters, validated and turned into the core's objects.
+
+    Attributes
+    ----------
+    controller : str
+        One of :data:`~rover_traction.controller.CONTROLLER_NAMES`.
+    geometry_source : str
+        The ``geometry`` parameter (preset name or file path).
+    geometry : RoverGeometry
+    pi : PIParams
+    fuzzy : FuzzyParams
+    default_speed_m_s : float
+        m/s.
+    cmd_vel_timeout_s, control_period_s, max_period_s, joint_states_timeout_s, diagnostics_period_s : float
+        s.  As the parameters of the same names.
+    """
+
+    controller: str
+    geometry_source: str
+    geometry: RoverGeometry
+    pi: PIParams
+    fuzzy: FuzzyParams
+    default_speed_m_s: float
+    cmd_vel_timeout_s: float
+    control_period_s: float
+    max_period_s: float
+    joint_states_timeout_s: float
+    diagnostics_period_s: float
+
+    def params_of(self, controller: str) -> PIParams | FuzzyParams | None:
+        """Parameters for :func:`make_controller` of a controller name (None for ``"off"``)."""
+        return {"pi": self.pi, "fuzzy": self.fuzzy}.get(controller)
+
+
+def load_geometry(source: str) -> RoverGeometry:
+    """The geometry a ``geometry`` parameter names: a preset or a geometry parameter file.
+
+    Parameters
+    ----------
+    source : str
+        A key of :data:`rover_model.geometry.PRESETS`, else the path of a YAML file written by
+        :meth:`RoverGeometry.save_yaml` (``~`` expanded, relative to the working directory).
+
+    Returns
+    -------
+    RoverGeometry
+
+    Raises
+    ------
+    GeometryError
+        If ``source`` is neither a preset nor a readable geometry file.
+    """
+    if source in PRESETS:
+        return preset(source)
+    path = Path(str(source)).expanduser()
+    if not str(source).strip() or not path.is_file():
+        raise GeometryError(f"geometry {source!r} is neither a preset ({', '.join(PRESETS)}) nor an existing "
+                            "geometry parameter file.")
+    try:
+        return RoverGeometry.load_yaml(path)
+    except GeometryError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError, OSError) as error:
+        raise GeometryError(f"geometry file {source!r} does not describe a rover: {error}") from error
+
+
+def desired_wheel_speeds(speed_m_s: float, yaw_rate_rad_s: float, geometry: RoverGeometry) -> np.ndarray:
+    """Skid-steering wheel speeds for a body velocity (REP 103: x forward, positive yaw rate turns left).
+
+    Parameters
+    ----------
+    speed_m_s : float
+        Forward speed of the body, m/s.
+    yaw_rate_rad_s : float
+        Yaw rate about +z, rad/s.
+    geometry : RoverGeometry
+        Gives the track width ``b`` and the wheel radius ``r``, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+        Wheel angular speeds, rad/s, wheel order: ``(v - w b / 2) / r`` on the right wheels,
+        ``(v + w b / 2) / r`` on the left wheels.
+    """
+    half_track_m = 0.5 * geometry.track_width_m
+    right = (speed_m_s - yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
+    left = (speed_m_s + yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
+    return np.where(_RIGHT_WHEELS, right, left)
+
+
+def settings_from_parameters(values: Mapping[str, Any], geometry: RoverGeometry | None = None) -> NodeSettings:
+    """Validate a full set of parameter values and build the core's objects from them.
+
+    Parameters
+    ----------
+    values : mapping
+        A value for every name of :data:`PARAMETER_DEFAULTS`.
+    geometry : RoverGeometry, optional
+        The geometry ``values["geometry"]`` names, when already loaded.
+
+    Returns
+    -------
+    NodeSettings
+
+    Raises
+    ------
+    RoverModelError
+        With the reason: an unknown controller (``ControllerError`` of ``make_controller``), gains refused by
+        ``PIParams`` or ``FuzzyParams`` (``ControllerError``), a geometry that cannot be loaded
+        (``GeometryError``), or ``max_period_s`` below ``control_period_s``.
+    """
+    name = values["controller"]
+    if name not in CONTROLLER_NAMES:
+        make_controller(name)  # raises the core's ControllerError, which lists the names
+    gains = {c: {} for c in _PARAMS_TYPES}
+    for gain in GAIN_PARAMETERS.values():
+        value = values[gain.name]
+        if gain.field == "tracking_time_s" and value == 0.0:
+            value = None
+        gains[gain.controller][gain.field] = value
+    pi, fuzzy = PIParams(**gains["pi"]), FuzzyParams(**gains["fuzzy"])
+    if values["max_period_s"] < values["control_period_s"]:
+        raise RoverModelError(f"max_period_s ({values['max_period_s']} s) must be at least control_period_s "
+                              f"({values['control_period_s']} s).")
+    return NodeSettings(
+        controller=name, geometry_source=values["geometry"],
+        geometry=load_geometry(values["geometry"]) if geometry is None else geometry, pi=pi, fuzzy=fuzzy,
+        **{key: float(values[key]) for key in ("default_speed_m_s", "cmd_vel_timeout_s", "control_period_s",
+                                                "max_period_s", "joint_states_timeout_s",
+                                                "diagnostics_period_s")})
+
+
+def _stamp_ns(stamp) -> int:
+    """Nanoseconds of a header stamp; MessageError if ``nanosec`` is out of range."""
+    seconds_from_stamp(stamp)
+    return int(stamp.sec) * _NS_PER_S + int(stamp.nanosec)
+
+
+class TractionControllerNode(Node):
+    """Steps a traction controller on each ``/joint_states`` sample and publishes the wheel torques."""
+
+    def __init__(self, node_name: str = "traction_controller", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._declared = False
+        self._pending: NodeSettings | None = None   # built by the validation, adopted once the values are set
+        self._geometry_cache: tuple[str, RoverGeometry] | None = None
+
+        # Registered before declaring, so that launch-time values are validated too.
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._declare_parameters()
+        self._declared = True
+        # Combinations (gains that fit together, periods) are checked once every value is in.
+        self._settings = settings_from_parameters(self._values(), self._cached_geometry(self._values()["geometry"]))
+
+        # Controller state.
+        self._torques = np.zeros(N_WHEELS)          # the torques last commanded, N m
+        self._controller = self._build_controller(self._settings.controller)
+        self._prev_stamp_ns: int | None = None       # stamp of the last valid sample (None: next step restarts)
+        self._first_sample_ns: int | None = None     # steady time of the first sample, valid or not
+        self._last_valid_ns: int | None = None       # steady time of the last valid sample
+        self._last_command_ns: int | None = None     # steady time of the last command published
+        self._last_zero_ns: int | None = None
+        self._stale = False
+        self._last_error = ""                        # why the last sample was refused ("" if it was valid)
+        self._last_stamp_s = math.nan
+        self._period_s = math.nan
+        self._period_sum_s, self._period_count = 0.0, 0
+        self._counts = dict.fromkeys(("steps", "switches", "restarts", "stale_events", "bad_samples",
+                                      "bad_cmd_vel"), 0)
+        # The last /cmd_vel: speed m/s, yaw rate rad/s, node-clock time ns.
+        self._cmd_vel: tuple[float, float, int] | None = None
+
+        spec = TOPICS[WHEEL_EFFORT_COMMAND_TOPIC]
+        self._command_pub = self.create_publisher(spec.msg_type, spec.name, spec.qos)
+        spec = TOPICS[DIAGNOSTICS_TOPIC]
+        self._diagnostics_pub = self.create_publisher(spec.msg_type, spec.name, spec.qos)
+        spec = TOPICS[JOINT_STATES_TOPIC]
+        self._joint_states_sub = self.create_subscription(spec.msg_type, spec.name, self._on_joint_states,
+                                                          spec.qos)
+        spec = TOPICS[CMD_VEL_TOPIC]
+        self._cmd_vel_sub = self.create_subscription(spec.msg_type, spec.name, self._on_cmd_vel, spec.qos)
+        self._watchdog_timer = self.create_timer(WATCHDOG_PERIOD_S, self._check_watchdog, clock=self._steady)
+        self._diagnostics_timer = self.create_timer(self._settings.diagnostics_period_s,
+                                                    self._publish_diagnostics, clock=self._steady)
+        self.get_logger().info(
+            f"traction controller {self._settings.controller!r} on {JOINT_STATES_TOPIC} -> "
+            f"{WHEEL_EFFORT_COMMAND_TOPIC}, geometry {self._settings.geometry.name!r} (wheel radius "
+            f"{self._settings.geometry.wheel_radius_m} m, track {self._settings.geometry.track_width_m} m)")
+        self._publish_diagnostics()
+
+    # ------------------------------------------------------------------------------------------ parameters
+    def _declare_parameters(self) -> None:
+        self.declare_parameter("controller", PARAMETER_DEFAULTS["controller"], ParameterDescriptor(
+            description="active traction controller: " + ", ".join(CONTROLLER_NAMES) + "; a change takes "
+                        "effect at the next sample, continuing from the torques last commanded"))
+        self.declare_parameter("geometry", PARAMETER_DEFAULTS["geometry"], ParameterDescriptor(
+            description="geometry preset (" + ", ".join(PRESETS) + ") or geometry parameter file (YAML); "
+                        "wheel radius and track width of the skid steering"))
+        for name, (description, (low, high)) in _RANGES.items():
+            self.declare_parameter(name, PARAMETER_DEFAULTS[name], ParameterDescriptor(
+                description=f"{description}, in [{low}, {high}]", read_only=name == "diagnostics_period_s",
+                floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
+        for name, gain in GAIN_PARAMETERS.items():
+            if gain.max_value is None:
+                descriptor = ParameterDescriptor(description=gain.description)
+            else:
+                descriptor = ParameterDescriptor(
+                    description=f"{gain.description}, in [0, {gain.max_value}]",
+                    floating_point_range=[FloatingPointRange(from_value=0.0, to_value=gain.max_value, step=0.0)])
+            self.declare_parameter(name, PARAMETER_DEFAULTS[name], descriptor)
+
+    def _values(self, parameters: list[Parameter] = ()) -> dict[str, Any]:
+        """Every parameter as it would be after setting ``parameters`` (defaults for those not yet declared)."""
+        values = {name: self.get_parameter(name).value if self.has_parameter(name) else default
+                  for name, default in PARAMETER_DEFAULTS.items()}
+        values.update({p.name: p.value for p in parameters if p.name in PARAMETER_DEFAULTS})
+        return values
+
+    def _cached_geometry(self, source: str) -> RoverGeometry:
+        """The geometry of ``source``, loaded once per value."""
+        if self._geometry_cache is None or self._geometry_cache[0] != source:
+            self._geometry_cache = (source, load_geometry(source))
+        return self._geometry_cache[1]
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Refuse values that do not give a controller; build the new settings before accepting."""
+        self._pending = None
+        try:
+            for p in parameters:
+                if p.name == "controller" and p.value not in CONTROLLER_NAMES:
+                    make_controller(p.value)  # raises with the valid names
+                elif p.name == "geometry":
+                    self._cached_geometry(p.value)
+            if self._declared and any(p.name in PARAMETER_DEFAULTS for p in parameters):
+                values = self._values(parameters)
+                self._pending = settings_from_parameters(values, self._cached_geometry(values["geometry"]))
+        except (RoverModelError, MessageError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, parameters: list[Parameter]) -> None:
+        """Adopt the settings built by the validation once the values are set."""
+        if self._pending is None:
+            return
+        old, new = self._settings, self._pending
+        self._pending = None
+        self._settings = new
+        if new.geometry_source != old.geometry_source:
+            self.get_logger().info(
+                f"geometry {old.geometry_source!r} -> {new.geometry_source!r} ({new.geometry.name!r}: wheel radius "
+                f"{new.geometry.wheel_radius_m} m, track {new.geometry.track_width_m} m)")
+        if new.controller != old.controller:
+            self._controller = self._build_controller(new.controller)
+            self._counts["switches"] += 1
+            self.get_logger().info(
+                f"switched traction controller from {old.controller!r} to {new.controller!r} at "
+                f"{self._time_text()}, continuing from torques {self._torques_text()} N m")
+        elif new.params_of(new.controller) != old.params_of(old.controller):
+            self._controller = self._build_controller(new.controller)
+            self.get_logger().info(
+                f"new {new.controller!r} parameters {new.params_of(new.controller)} at {self._time_text()}, "
+                f"continuing from torques {self._torques_text()} N m")
+        self._publish_diagnostics()
+
+    def _build_controller(self, name: str) -> TractionController:
+        """A controller of the current settings, reset with the torques last commanded (bumpless)."""
+        controller = make_controller(name, self._settings.params_of(name))
+        controller.reset(self._torques)
+        return controller
+
+    def _time_text(self) -> str:
+        now_s = self.get_clock().now().nanoseconds / _NS_PER_S
+        return f"t = {now_s:.3f} s (node clock; last sample stamp {self._last_stamp_s:.6f} s)"
+
+    def _torques_text(self) -> str:
+        return "[" + ", ".join(f"{t:.6g}" for t in self._torques) + "]"
+
+    # ------------------------------------------------------------------------------------------ inputs
+    def _on_cmd_vel(self, msg) -> None:
+        try:
+            speed_m_s, yaw_rate_rad_s = twist_to_velocity(msg)
+        except MessageError as error:
+            self._counts["bad_cmd_vel"] += 1
+            self.get_logger().warn(f"ignored {CMD_VEL_TOPIC}: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            return
+        self._cmd_vel = (speed_m_s, yaw_rate_rad_s, self.get_clock().now().nanoseconds)
+
+    def _cmd_vel_state(self) -> tuple[float, float, float, bool]:
+        """Commanded speed (m/s), yaw rate (rad/s), age of the /cmd_vel (s, nan if none) and whether it timed out."""
+        if self._cmd_vel is None:
+            return self._settings.default_speed_m_s, 0.0, math.nan, False
+        speed, yaw_rate, received_ns = self._cmd_vel
+        age_s = (self.get_clock().now().nanoseconds - received_ns) / _NS_PER_S
+        timeout_s = self._settings.cmd_vel_timeout_s
+        if timeout_s > 0.0 and age_s > timeout_s:
+            return 0.0, 0.0, age_s, True
+        return speed, yaw_rate, age_s, False
+
+    def _desired_speeds(self) -> np.ndarray:
+        speed, yaw_rate, _, _ = self._cmd_vel_state()
+        return desired_wheel_speeds(speed, yaw_rate, self._settings.geometry)
+
+    def _on_joint_states(self, msg) -> None:
+        now_ns = self._steady.now().nanoseconds
+        if self._first_sample_ns is None:
+            self._first_sample_ns = now_ns  # arms the watchdog
+        try:
+            speeds = joint_values(msg, WHEEL_JOINTS, "velocity")
+            stamp_ns = _stamp_ns(msg.header.stamp)
+        except MessageError as error:
+            self._counts["bad_samples"] += 1
+            self._last_error = str(error)
+            self.get_logger().warn(f"ignored {JOINT_STATES_TOPIC} sample: {error}",
+                                   throttle_duration_sec=LOG_THROTTLE_S)
+            return
+        self._last_error = ""
+        self._last_valid_ns = now_ns
+        if self._stale:
+            self._stale = False
+            self.get_logger().info(f"{JOINT_STATES_TOPIC} fresh again: control resumes from zero torques")
+        self._step(speeds, stamp_ns)
+
+    # ------------------------------------------------------------------------------------------ control
+    def _step(self, speeds: np.ndarray, stamp_ns: int) -> None:
+        """One controller step on a valid sample, then publish the torques."""
+        s = self._settings
+        prev_ns, self._prev_stamp_ns = self._prev_stamp_ns, stamp_ns
+        self._last_stamp_s = stamp_ns / _NS_PER_S
+        dt_s = s.control_period_s
+        if prev_ns is None:
+            self._controller.reset(self._torques)
+        else:
+            measured_s = (stamp_ns - prev_ns) / _NS_PER_S
+            if measured_s <= 0.0 or measured_s > s.max_period_s:
+                self._counts["restarts"] += 1
+                self._controller.reset(self._torques)
+                self.get_logger().warn(
+                    f"{JOINT_STATES_TOPIC} stamps {measured_s:.6g} s apart (allowed (0, {s.max_period_s}] s): "
+                    f"controller restarted from the last torques with dt = {dt_s} s",
+                    throttle_duration_sec=LOG_THROTTLE_S)
+            else:
+                dt_s = measured_s
+                self._period_s = measured_s
+                self._period_sum_s += measured_s
+                self._period_count += 1
+        try:
+            measurements = WheelMeasurements(speeds, self._desired_speeds(), time_s=self._last_stamp_s)
+            torques = self._controller.step(measurements, dt_s)
+            command = torques_to_command(torques)
+        except (RoverModelError, MessageError) as error:  # not expected: the inputs were checked
+            self.get_logger().error(f"controller step failed, commanding zero torque: {error}",
+                                    throttle_duration_sec=LOG_THROTTLE_S)
+            self._last_error = str(error)
+            self._command_zero()
+            return
+        self._counts["steps"] += 1
+        self._torques = np.array(torques, dtype=float)
+        self._publish_command(command)
+
+    def _publish_command(self, command) -> None:
+        self._command_pub.publish(command)
+        self._last_command_ns = self._steady.now().nanoseconds
+
+    def _command_zero(self) -> None:
+        """Command zero torque and restart the controller from it at the next sample."""
+        self._torques = np.zeros(N_WHEELS)
+        self._controller.reset(self._torques)
+        self._prev_stamp_ns = None
+        self._publish_command(torques_to_command(self._torques))
+        self._last_zero_ns = self._last_command_ns
+
+    def _sample_age_s(self, now_ns: int) -> float:
+        """Steady-clock age of the last valid sample (or of the first sample if none was valid), s; nan before."""
+        reference = self._last_valid_ns if self._last_valid_ns is not None else self._first_sample_ns
+        return math.nan if reference is None else (now_ns - reference) / _NS_PER_S
+
+    def _check_watchdog(self) -> None:
+        now_ns = self._steady.now().nanoseconds
+        age_s = self._sample_age_s(now_ns)
+        if math.isnan(age_s):
+            return  # no sample yet: nothing was commanded
+        timeout_s = self._settings.joint_states_timeout_s
+        if not self._stale and age_s > timeout_s:
+            self._stale = True
+            self._counts["stale_events"] += 1
+            self._command_zero()
+            self.get_logger().warn(
+                f"{JOINT_STATES_TOPIC} stale: no valid sample for {age_s:.3f} s (timeout {timeout_s} s); "
+                "commanding zero torque")
+            self._publish_diagnostics()
+        elif self._stale and (now_ns - self._last_zero_ns) / _NS_PER_S >= ZERO_REPEAT_PERIOD_S:
+            self._command_zero()
+
+    # ------------------------------------------------------------------------------------------ diagnostics
+    def _publish_diagnostics(self) -> None:
+        now_ns = self._steady.now().nanoseconds
+        s = self._settings
+        age_s = self._sample_age_s(now_ns)
+        speed, yaw_rate, cmd_age_s, timed_out = self._cmd_vel_state()
+        desired = desired_wheel_speeds(speed, yaw_rate, s.geometry)
+        if self._stale:
+            level = DiagnosticStatus.ERROR
+            message = (f"joint_states stale: no valid sample for {age_s:.3f} s (timeout "
+                       f"{s.joint_states_timeout_s} s), commanding zero torque")
+        elif self._first_sample_ns is None:
+            level, message = DiagnosticStatus.WARN, f"waiting for {JOINT_STATES_TOPIC}"
+        elif self._last_error:
+            level, message = DiagnosticStatus.WARN, f"bad {JOINT_STATES_TOPIC} sample: {self._last_error}"
+        else:
+            level, message = DiagnosticStatus.OK, f"controlling with {s.controller!r}"
+        command_age_s = math.nan if self._last_command_ns is None else (now_ns - self._last_command_ns) / _NS_PER_S
+        values = dict(zip(CONTROLLER_DIAGNOSTIC_KEYS, (s.controller, command_age_s)))
+        values.update({
+            "joint_states_age_s": age_s, **self._counts,
+            "period_s": self._period_s,
+            "mean_period_s": self._period_sum_s / self._period_count if self._period_count else math.nan,
+            "control_period_s": s.control_period_s,
+            "desired_right_rad_s": float(desired[_RIGHT_WHEELS][0]),
+            "desired_left_rad_s": float(desired[~_RIGHT_WHEELS][0]),
+            "cmd_vel_speed_m_s": speed, "cmd_vel_yaw_rate_rad_s": yaw_rate, "cmd_vel_age_s": cmd_age_s,
+            "cmd_vel_timed_out": timed_out, "torques_nm": self._torques_text(),
+            "geometry": s.geometry.name, "last_error": self._last_error,
+        })
+        self._period_sum_s, self._period_count = 0.0, 0
+        status = diagnostic_status(f"{self.get_name()}: traction controller", level, message, values)
+        self._diagnostics_pub.publish(diagnostic_array([status], self.get_clock().now()))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
+    if "ROS_LOCALHOST_ONLY" not in os.environ:
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init(args=args)
+    try:
+        node = TractionControllerNode()
+    except (InvalidParameterValueException, RoverModelError) as error:
+        print(f"traction_controller: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,505 @@
+"""traction_controller as a real process: commands against the core controllers, switching, watchdog, shutdown.
+
+The node is the colcon-installed executable, started as ``ros2 run rover_traction traction_controller`` does:
+in an environment sourced from ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
+``<prefix>/lib/rover_traction/traction_controller``.  The test process talks to it through an rclpy node of its
+own context (standard message types only) in the test's ROS domain, in lockstep: it publishes one
+``/joint_states`` sample and waits for the torque command.  The expected commands come from an oracle: the core
+controllers (``make_controller``) stepped offline on the same speeds and periods, with the restart rules the
+node documents.  Every wait is bounded by a deadline.
+"""
+
+import math
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+pytestmark = pytest.mark.ros
+
+PACKAGE = "rover_traction"
+EXECUTABLE = "traction_controller"
+NODE = "traction_controller"
+STATUS_NAME = f"{NODE}: traction controller"
+START_TIMEOUT_S = 15.0   # process start, discovery and the first diagnostics
+REPLY_TIMEOUT_S = 10.0   # one service reply or one message
+EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
+ORACLE_ATOL = 1e-9       # N m: the node runs the same arithmetic as the oracle
+T0_NS = 1_000_000_000_000  # first sample stamp, 1000 s
+SAMPLE_NS = 20_000_000     # 20 ms between samples (the node's nominal period is 10 ms)
+
+
+@pytest.fixture
+def ros():
+    """The modules under test, imported only when the ``ros`` marker let the test run."""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import Twist
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from rover_model.geometry import preset
+    from rover_msgs_py import interface
+    from rover_traction.controller import WheelMeasurements, make_controller
+    from rover_traction.fuzzy import FuzzyParams
+    from rover_traction.pi import PIParams
+
+    class Namespace:
+        pass
+
+    ns = Namespace()
+    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter = rclpy, SingleThreadedExecutor, Parameter
+    ns.parameter_value_to_python, ns.Time = parameter_value_to_python, Time
+    ns.DiagnosticArray, ns.DiagnosticStatus = DiagnosticArray, DiagnosticStatus
+    ns.GetParameters, ns.SetParameters = GetParameters, SetParameters
+    ns.JointState, ns.Twist, ns.Float64MultiArray = JointState, Twist, Float64MultiArray
+    ns.iface, ns.preset = interface, preset
+    ns.WheelMeasurements, ns.make_controller = WheelMeasurements, make_controller
+    ns.PIParams, ns.FuzzyParams = PIParams, FuzzyParams
+    return ns
+
+
+@pytest.fixture
+def start_node(ros_env, ros_ws_install, tmp_path):
+    """Callable ``start_node(*ros_args) -> Popen`` running the installed executable like ``ros2 run``.
+
+    The process is bash exec'ing the executable, so its pid is the node's.  Output goes to files in
+    ``tmp_path``.  Every process still running at teardown is killed.
+    """
+    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
+                   f"print(get_package_prefix({PACKAGE!r}))")
+    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
+              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
+              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
+    processes = []
+
+    def start(*ros_args):
+        args = ["--ros-args", *ros_args] if ros_args else []
+        index = len(processes)
+        out = open(tmp_path / f"node{index}.out", "w")
+        err = open(tmp_path / f"node{index}.err", "w")
+        process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env,
+                                   cwd=tmp_path, stdout=out, stderr=err)
+        out.close()
+        err.close()
+        process.log = lambda: ((tmp_path / f"node{index}.out").read_text()
+                               + (tmp_path / f"node{index}.err").read_text())
+        processes.append(process)
+        return process
+
+    yield start
+    for process in processes:
+        if process.poll() is None:
+            process.kill()
+            process.wait(timeout=EXIT_TIMEOUT_S)
+
+
+class Client:
+    """An rclpy node in a fresh context on the test's domain: the rover's sensors and its effort controller."""
+
+    def __init__(self, ros, domain_id):
+        self.ros = ros
+        iface = ros.iface
+        self.context = ros.rclpy.Context()
+        ros.rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = ros.rclpy.create_node("traction_controller_test", context=self.context)
+        self.executor = ros.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.commands = []   # (monotonic time, torques (6,))
+        self.statuses = []
+        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      iface.RELIABLE_QOS)
+        self.command_sub = self.node.create_subscription(ros.Float64MultiArray, iface.WHEEL_EFFORT_COMMAND_TOPIC,
+                                                         self._on_command, iface.COMMAND_QOS)
+        self.joint_states_pub = self.node.create_publisher(ros.JointState, iface.JOINT_STATES_TOPIC,
+                                                           iface.RELIABLE_QOS)
+        self.cmd_vel_pub = self.node.create_publisher(ros.Twist, iface.CMD_VEL_TOPIC, iface.COMMAND_QOS)
+        self._set = self.node.create_client(ros.SetParameters, f"/{NODE}/set_parameters")
+        self._get = self.node.create_client(ros.GetParameters, f"/{NODE}/get_parameters")
+
+    def _on_diagnostics(self, msg):
+        self.statuses += [s for s in msg.status if s.name == STATUS_NAME]
+
+    def _on_command(self, msg):
+        self.commands.append((time.monotonic(), np.array(msg.data, dtype=float)))
+
+    def spin_until(self, predicate, timeout_s, process=None):
+        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.02)
+            if predicate():
+                return True
+            if process is not None and process.poll() is not None:
+                return False
+        return False
+
+    def wait_connected(self, process):
+        """Wait until the node is up (a status) and every topic between us is matched."""
+        def connected():
+            return (self.statuses and self.joint_states_pub.get_subscription_count() > 0
+                    and self.cmd_vel_pub.get_subscription_count() > 0
+                    and self.command_sub.get_publisher_count() > 0)
+        assert self.spin_until(connected, START_TIMEOUT_S, process), f"node not connected:\n{process.log()}"
+
+    def sample(self, speeds, stamp_ns, process, *, expect_command=True):
+        """Publish one ``/joint_states`` sample; return the command it gives (None if not expected)."""
+        self.joint_states_pub.publish(joint_state(self.ros, speeds, stamp_ns))
+        if not expect_command:
+            return None
+        count = len(self.commands)
+        assert self.spin_until(lambda: len(self.commands) > count, REPLY_TIMEOUT_S, process), (
+            f"no command for the sample at {stamp_ns} ns:\n{process.log()}")
+        assert len(self.commands) == count + 1, "more than one command for one sample"
+        return self.commands[-1][1]
+
+    def _call(self, client, request):
+        assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"{client.srv_name} is not offered"
+        future = client.call_async(request)
+        assert self.spin_until(future.done, REPLY_TIMEOUT_S), f"no reply from {client.srv_name}"
+        return future.result()
+
+    def set_parameter(self, name, value):
+        """One ``SetParameters`` call (as ``ros2 param set``); the result of the parameter."""
+        request = self.ros.SetParameters.Request()
+        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
+        (result,) = self._call(self._set, request).results
+        return result
+
+    def get_parameters(self, *names):
+        """The node's values of ``names`` (``GetParameters``, as ``ros2 param get``)."""
+        request = self.ros.GetParameters.Request()
+        request.names = list(names)
+        return [self.ros.parameter_value_to_python(v) for v in self._call(self._get, request).values]
+
+    def wait_status(self, process, level=None, **expected):
+        """Spin until a status (of ``level``, if given) with the expected values arrives; return it."""
+        def matches(s):
+            return ((level is None or s.level == level)
+                    and all(_values(s).get(k) == v for k, v in expected.items()))
+        assert self.spin_until(lambda: any(matches(s) for s in self.statuses), START_TIMEOUT_S, process), (
+            f"no status with level {level!r} and {expected}; last: "
+            f"{[(s.level, s.message, _values(s)) for s in self.statuses[-2:]]}\n{process.log()}")
+        return next(s for s in reversed(self.statuses) if matches(s))
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.ros.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def client(ros, ros_env):
+    """A :class:`Client` on the domain of ``ros_env``, closed after the test."""
+    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
+    yield c
+    c.close()
+
+
+def joint_state(ros, speeds, stamp_ns):
+    """A ``/joint_states`` sample: the wheels out of order among the suspension joints (NaN velocity there)."""
+    iface = ros.iface
+    order = [5, 2, 0, 4, 1, 3]
+    msg = ros.JointState()
+    msg.header.stamp = ros.Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+    msg.name = list(iface.SUSPENSION_JOINTS[:2]) + [iface.WHEEL_JOINTS[i] for i in order] + list(
+        iface.SUSPENSION_JOINTS[2:])
+    msg.position = [0.1, -0.1] + [float(i) for i in order] + [0.2, -0.2]
+    msg.velocity = [math.nan, math.nan] + [float(speeds[i]) for i in order] + [math.nan, math.nan]
+    msg.effort = [math.nan, math.nan] + [0.0] * 6 + [math.nan, math.nan]
+    return msg
+
+
+def _values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _stop(process, signum):
+    process.send_signal(signum)
+    try:
+        code = process.wait(timeout=EXIT_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
+    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
+    assert "Traceback" not in process.log(), process.log()
+
+
+class Oracle:
+    """What the node must command, from the core controllers and the node's documented rules.
+
+    A step restarts (reset with the torques last commanded, then the nominal period) on the first sample, a
+    stamp not later than the previous one, or a gap above ``max_period_s``; otherwise ``dt`` is the stamp
+    difference.  A switch or new gains build the controller and reset it with the torques last commanded.
+    """
+
+    def __init__(self, ros, name, params=None, control_period_s=0.01, max_period_s=0.1):
+        self.ros = ros
+        self.control_period_s, self.max_period_s = control_period_s, max_period_s
+        self.torques = np.zeros(6)
+        self.prev_ns = None
+        self.switch(name, params)
+
+    def switch(self, name, params=None):
+        self.controller = self.ros.make_controller(name, params)
+        self.controller.reset(self.torques)
+
+    def zero(self):
+        """The watchdog: zero torques, restart at the next sample."""
+        self.torques = np.zeros(6)
+        self.controller.reset(self.torques)
+        self.prev_ns = None
+
+    def step(self, speeds, desired, stamp_ns):
+        dt_s = None if self.prev_ns is None else (stamp_ns - self.prev_ns) / 1e9
+        if dt_s is None or dt_s <= 0.0 or dt_s > self.max_period_s:
+            self.controller.reset(self.torques)
+            dt_s = self.control_period_s
+        self.prev_ns = stamp_ns
+        measurements = self.ros.WheelMeasurements(speeds, desired, time_s=stamp_ns / 1e9)
+        self.torques = self.controller.step(measurements, dt_s)
+        return self.torques
+
+
+def test_config_file_lists_every_parameter_at_its_default(repo_root):
+    import yaml
+
+    from rover_traction.traction_controller_node import PARAMETER_DEFAULTS
+
+    doc = yaml.safe_load((repo_root / "rover_traction" / "config" / "traction_controller.yaml").read_text())
+    flat = {}
+
+    def walk(prefix, value):
+        if isinstance(value, dict):
+            for key, item in value.items():
+                walk(f"{prefix}.{key}" if prefix else key, item)
+        else:
+            flat[prefix] = value
+
+    walk("", doc[NODE]["ros__parameters"])
+    assert flat == PARAMETER_DEFAULTS
+    assert all(type(flat[k]) is type(v) for k, v in PARAMETER_DEFAULTS.items())  # 0.0, not 0
+
+
+def test_oracle_switching_gains_restarts_and_sigint(ros, client, start_node, ros_ws_install):
+    # A long watchdog timeout: the service calls and status waits between samples must not zero the torques.
+    node = start_node("-p", "joint_states_timeout_s:=30.0")
+    client.wait_connected(node)
+    status = client.wait_status(node, ros.DiagnosticStatus.WARN, controller="fuzzy")
+    assert "waiting for /joint_states" in status.message
+    assert list(_values(status))[:2] == list(ros.iface.CONTROLLER_DIAGNOSTIC_KEYS)
+
+    # The declared defaults are the installed parameter file's values.
+    import yaml
+    from rover_traction.traction_controller_node import PARAMETER_DEFAULTS
+    installed = ros_ws_install / PACKAGE / "share" / PACKAGE / "config" / "traction_controller.yaml"
+    assert yaml.safe_load(installed.read_text())[NODE]["ros__parameters"]["controller"] == "fuzzy"
+    names = [n for n in PARAMETER_DEFAULTS if n != "joint_states_timeout_s"]
+    assert client.get_parameters(*names) == [PARAMETER_DEFAULTS[n] for n in names]
+
+    rng = np.random.default_rng(3)
+    desired = np.full(6, 0.025 / 0.05)  # default_speed_m_s / wheel radius of fsrl, rad/s
+    oracle = Oracle(ros, "fuzzy")
+    stamp = T0_NS
+
+    def run(n, spread_rad_s=0.15):
+        nonlocal stamp
+        last = None
+        for _ in range(n):
+            speeds = desired + spread_rad_s * rng.standard_normal(6)
+            got = client.sample(speeds, stamp, node)
+            assert_allclose(got, oracle.step(speeds, desired, stamp), rtol=0, atol=ORACLE_ATOL)
+            stamp += SAMPLE_NS
+            last = got
+        return last
+
+    # (1) Fuzzy from zero torques: every command equals the offline controller's.
+    torques = run(15)
+    assert np.abs(torques).max() > 0.02, "the fuzzy controller hardly acted; the comparison would be weak"
+
+    # (2) Switch to PI through SetParameters: bumpless, the first PI command is the last fuzzy one.
+    result = client.set_parameter("controller", "pi")
+    assert result.successful, result.reason
+    oracle.switch("pi")
+    speeds = desired + 0.1
+    first = client.sample(speeds, stamp, node)
+    assert_allclose(first, oracle.step(speeds, desired, stamp), rtol=0, atol=ORACLE_ATOL)
+    assert_allclose(first, torques, rtol=0, atol=1e-12)
+    stamp += SAMPLE_NS
+    torques = run(8)
+    status = client.wait_status(node, ros.DiagnosticStatus.OK, controller="pi", switches="1")
+    assert float(_values(status)["period_s"]) == pytest.approx(0.02, abs=1e-12)
+    assert "switched traction controller from 'fuzzy' to 'pi'" in node.log()
+
+    # (3) Invalid values are refused with a reason and change nothing.
+    for name, value, words in [("controller", "bangbang", ["bangbang", "'fuzzy'", "'pi'", "'off'"]),
+                               ("pi.max_torque_nm", 0.0, ["PIParams.max_torque_nm must be > 0"]),
+                               ("pi.anti_windup", "sometimes", ["PIParams.anti_windup must be one of"]),
+                               ("pi.kp_nm_s_per_rad", 200.0, ["pi.kp_nm_s_per_rad"]),
+                               ("fuzzy.tau_0_nm", 1.0, ["FuzzyParams.tau_0_nm", "must not exceed"]),
+                               ("geometry", "/nonexistent/rover.yaml", ["/nonexistent/rover.yaml", "fsrl"]),
+                               ("max_period_s", 0.001, ["max_period_s", "control_period_s"]),
+                               ("diagnostics_period_s", 0.5, ["read-only"])]:
+        result = client.set_parameter(name, value)
+        assert not result.successful, f"{name}={value!r} was accepted"
+        assert all(w in result.reason for w in words), f"{name}={value!r}: reason {result.reason!r}"
+    assert client.get_parameters("controller", "pi.max_torque_nm", "fuzzy.tau_0_nm") == [
+        "pi", PARAMETER_DEFAULTS["pi.max_torque_nm"], 0.01]
+    torques = run(3)  # still the same PI, uninterrupted
+
+    # (4) New gains of the active controller: rebuilt bumplessly from the last torques.
+    assert client.set_parameter("pi.kp_nm_s_per_rad", 0.8).successful
+    oracle.switch("pi", ros.PIParams(kp_nm_s_per_rad=0.8))
+    run(5)
+    # Gains of the inactive controller are kept for the next switch.
+    assert client.set_parameter("fuzzy.omega_0_rad_s", 0.2).successful
+
+    # (5) Restarts: a stamp that goes back, then a gap above max_period_s; each holds the last torques (PI).
+    for jump_ns in (-5_000_000, 500_000_000):
+        before = oracle.torques.copy()
+        stamp = oracle.prev_ns + jump_ns  # from the last stamp sent
+        speeds = desired + 0.05 * rng.standard_normal(6)
+        got = client.sample(speeds, stamp, node)
+        assert_allclose(got, oracle.step(speeds, desired, stamp), rtol=0, atol=ORACLE_ATOL)
+        assert_allclose(got, before, rtol=0, atol=1e-12)
+        stamp += SAMPLE_NS
+        run(3)
+    client.wait_status(node, controller="pi", restarts="2")
+
+    # (6) Back to fuzzy, with its new omega_0, then off.
+    assert client.set_parameter("controller", "fuzzy").successful
+    oracle.switch("fuzzy", ros.FuzzyParams(omega_0_rad_s=0.2))
+    run(5)
+    assert client.set_parameter("controller", "off").successful
+    oracle.switch("off")
+    assert_allclose(run(2), np.zeros(6), atol=0)
+    client.wait_status(node, ros.DiagnosticStatus.OK, controller="off", switches="3")
+
+    # (7) SIGINT: a clean exit.
+    _stop(node, signal.SIGINT)
+
+
+def test_cmd_vel_bad_samples_watchdog_and_sigterm(ros, client, start_node, ros_ws_install):
+    timeout_s = 0.4
+    params = ros_ws_install / PACKAGE / "share" / PACKAGE / "config" / "traction_controller.yaml"
+    # The watchdog timeout is lowered once the waits for statuses between samples are over.
+    node = start_node("--params-file", str(params), "-p", "controller:=pi", "-p", "joint_states_timeout_s:=30.0")
+    client.wait_connected(node)
+    client.wait_status(node, ros.DiagnosticStatus.WARN, controller="pi")
+    geometry = ros.preset("fsrl")
+    half_track, radius = geometry.track_width_m / 2, geometry.wheel_radius_m
+    right = np.array([True, True, True, False, False, False])  # wheel order: the right side first
+    oracle = Oracle(ros, "pi")
+    stamp = T0_NS
+
+    measured = np.full(6, 0.3)  # wheel speeds, rad/s
+
+    def run(n, desired):
+        nonlocal stamp
+        got = None
+        for _ in range(n):
+            got = client.sample(measured, stamp, node)
+            assert_allclose(got, oracle.step(measured, desired, stamp), rtol=0, atol=ORACLE_ATOL)
+            stamp += SAMPLE_NS
+        return got
+
+    # (1) /cmd_vel gives the skid-steering speeds: a left turn (w > 0) slows the right wheels.
+    for v, w in [(0.02, 0.1), (0.03, -0.15)]:
+        twist = ros.Twist()
+        twist.linear.x, twist.angular.z = v, w
+        client.cmd_vel_pub.publish(twist)
+        client.wait_status(node, cmd_vel_speed_m_s=repr(v), cmd_vel_yaw_rate_rad_s=repr(w))
+        desired = np.where(right, (v - w * half_track) / radius, (v + w * half_track) / radius)
+        torques = run(4, desired)
+        inner = right if w > 0 else ~right
+        assert (desired[inner] < desired[~inner]).all() and (torques[inner] < torques[~inner]).all()
+    status = client.wait_status(node, ros.DiagnosticStatus.OK, steps="8")
+    assert float(_values(status)["desired_right_rad_s"]) == pytest.approx(desired[0], abs=1e-12)
+    assert float(_values(status)["desired_left_rad_s"]) == pytest.approx(desired[3], abs=1e-12)
+
+    # A non-finite /cmd_vel is ignored: the previous one stays in force.
+    bad = ros.Twist()
+    bad.linear.x = math.nan
+    client.cmd_vel_pub.publish(bad)
+    client.wait_status(node, bad_cmd_vel="1", cmd_vel_speed_m_s=repr(0.03))
+    run(2, desired)
+
+    # With a cmd_vel timeout shorter than the command's age, the desired speeds fall to zero.
+    client.spin_until(lambda: False, 0.1, node)
+    assert client.set_parameter("cmd_vel_timeout_s", 0.05).successful
+    run(3, np.zeros(6))
+    client.wait_status(node, cmd_vel_timed_out="true", desired_right_rad_s="0.0", desired_left_rad_s="0.0")
+    assert client.set_parameter("cmd_vel_timeout_s", 0.0).successful
+    run(2, desired)
+
+    # (2) Malformed samples: no step, no command, a WARN status, no crash.
+    malformed = [joint_state(ros, measured, stamp) for _ in range(4)]
+    malformed[0].name = malformed[0].name[:-3]                       # a wheel joint missing
+    malformed[0].velocity = malformed[0].velocity[:-3]
+    malformed[1].velocity = list(malformed[1].velocity[:3]) + [math.nan] + list(malformed[1].velocity[4:])
+    malformed[2].velocity = malformed[2].velocity[:5]                # fewer velocities than names
+    malformed[3].name = list(malformed[3].name[:-1]) + [malformed[3].name[2]]  # a wheel listed twice
+    commands_before = len(client.commands)
+    for msg in malformed:
+        client.joint_states_pub.publish(msg)
+    status = client.wait_status(node, ros.DiagnosticStatus.WARN, bad_samples="4")
+    assert "bad /joint_states sample" in status.message
+    client.spin_until(lambda: False, 0.2, node)
+    assert len(client.commands) == commands_before, "a malformed sample gave a command"
+    assert "ignored /joint_states sample" in node.log()
+
+    # If only malformed samples arrive, the watchdog (timeout now lowered at run time) zeroes the torques.
+    assert client.set_parameter("joint_states_timeout_s", timeout_s).successful
+    deadline = time.monotonic() + timeout_s + 5.0
+    while len(client.commands) == commands_before and time.monotonic() < deadline:
+        client.joint_states_pub.publish(malformed[1])
+        client.spin_until(lambda: len(client.commands) > commands_before, 0.05, node)
+    assert len(client.commands) > commands_before, f"no zero torque under bad samples:\n{node.log()}"
+    assert_allclose(client.commands[commands_before][1], np.zeros(6), atol=0)
+    status = client.wait_status(node, ros.DiagnosticStatus.ERROR)
+    assert "joint_states stale" in status.message
+    assert node.poll() is None, node.log()
+
+    # A fresh sample restarts the controller from zero torques.
+    oracle.zero()
+    commands_before = len(client.commands)
+    run(4, desired)
+    last_sample = time.monotonic()
+    assert all(np.abs(c).max() > 0 for _, c in client.commands[commands_before + 1:]), "not controlling"
+
+    # (3) The samples stop: zero torque within the timeout (steady clock) plus a margin, then repeated.
+    commands_before = len(client.commands)
+    assert client.spin_until(lambda: len(client.commands) > commands_before, timeout_s + 2.0, node), (
+        f"no zero torque after the samples stopped:\n{node.log()}")
+    when, zero = client.commands[commands_before]
+    assert_allclose(zero, np.zeros(6), atol=0)
+    assert when - last_sample >= timeout_s - 0.05
+    assert client.spin_until(lambda: len(client.commands) > commands_before + 1, 3.0, node), "no repeat"
+    assert_allclose(client.commands[-1][1], np.zeros(6), atol=0)
+    status = client.wait_status(node, ros.DiagnosticStatus.ERROR, stale_events="2")
+    assert "joint_states stale" in status.message
+    assert "commanding zero torque" in node.log()
+
+    # (4) SIGTERM: a clean exit.
+    _stop(node, signal.SIGTERM)
+
+
+def test_invalid_start_value_stops_with_reason(start_node):
+    node = start_node("-p", "controller:=bangbang")
+    try:
+        code = node.wait(timeout=START_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the node kept running with controller:=bangbang")
+    assert code == 1
+    log = node.log()
+    assert "unknown traction controller 'bangbang'" in log, log
+    assert "Traceback" not in log, log
