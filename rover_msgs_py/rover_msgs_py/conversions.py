@@ -45,8 +45,9 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
+from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState, PointCloud2, PointField
+from sensor_msgs.msg import Imu, JointState, PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from rover_model.errors import TerrainError
@@ -54,8 +55,8 @@ from rover_model.kinematics import Posture
 from rover_model.terrain import Terrain
 
 from rover_msgs_py.errors import MessageError
-from rover_msgs_py.interface import (MAP_FRAME, N_SUSPENSION_JOINTS, N_WHEELS, SUSPENSION_JOINTS, WHEEL_JOINTS,
-                                     contact_frame_id, wheel_index)
+from rover_msgs_py.interface import (BASE_FRAME, MAP_FRAME, N_SUSPENSION_JOINTS, N_WHEELS, ODOM_FRAME,
+                                     SUSPENSION_JOINTS, WHEEL_JOINTS, contact_frame_id, wheel_index)
 
 __all__ = [
     "stamp_from_seconds", "seconds_from_stamp", "clock_message",
@@ -68,6 +69,7 @@ __all__ = [
     "velocity_to_twist", "twist_to_velocity",
     "WheelContact", "contact_wrench", "wrench_to_contact",
     "diagnostic_status", "diagnostic_array", "status_values", "level_name", "worst_level",
+    "odometry_message", "odometry_to_arrays", "imu_message", "imu_to_acceleration",
 ]
 
 _NS_PER_S = 1_000_000_000
@@ -770,3 +772,211 @@ def level_name(level: Any) -> str:
 def worst_level(levels: Iterable[Any]) -> bytes:
     """The most severe of some levels (OK < WARN < ERROR < STALE, by value); OK for none."""
     return max((_level(level) for level in levels), default=DiagnosticStatus.OK)
+
+
+# ------------------------------------------------------------------------------------------------- odometry, IMU
+
+def _unit_quaternion(values: Any, what: str) -> np.ndarray:
+    """``values`` as a finite (x, y, z, w) quaternion of norm within 1e-3 of 1, renormalised; else MessageError."""
+    q = _finite_vector(values, 4, what + " (x, y, z, w)", "1")
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > _QUATERNION_NORM_TOL:
+        raise MessageError(
+            f"{what} has norm {norm:.6g}; a unit quaternion (norm within {_QUATERNION_NORM_TOL} of 1) is required.")
+    return q / norm
+
+
+def _covariance(values: Any, n: int, what: str) -> list[float]:
+    """A row-major ``n x n`` covariance (given as (n, n) or (n*n,), or None for zeros) as a list of floats."""
+    if values is None:
+        return [0.0] * (n * n)
+    try:
+        arr = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MessageError(f"{what} must be {n} x {n} real numbers; got {values!r}.") from exc
+    if arr.shape not in ((n, n), (n * n,)):
+        raise MessageError(f"{what} must have shape ({n}, {n}) or ({n * n},) (row-major); got shape {arr.shape}.")
+    flat = arr.reshape(n * n)
+    bad = ~np.isfinite(flat)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise MessageError(f"{what} must be finite; element {i} (row-major) is {flat[i]!r}.")
+    return flat.tolist()
+
+
+def _vector3(msg_vector: Any, what: str, unit: str) -> np.ndarray:
+    return _finite_vector([msg_vector.x, msg_vector.y, msg_vector.z], 3, what, unit)
+
+
+def odometry_message(position_m: Any, orientation_xyzw: Any, linear_velocity_m_s: Any, angular_velocity_rad_s: Any,
+                     stamp: Any, frame_id: str = ODOM_FRAME, child_frame_id: str = BASE_FRAME,
+                     pose_covariance: Any = None, twist_covariance: Any = None) -> Odometry:
+    """An ``/odom`` message: the body pose in ``frame_id`` and its velocity in ``child_frame_id``.
+
+    Parameters
+    ----------
+    position_m : array_like, shape (3,)
+        Body position in ``frame_id``, m; finite.
+    orientation_xyzw : array_like, shape (4,)
+        Body orientation in ``frame_id``, quaternion (x, y, z, w); finite, norm within 1e-3 of 1 (renormalised).
+    linear_velocity_m_s : array_like, shape (3,)
+        Body velocity expressed in the body frame ``child_frame_id`` (as ``nav_msgs/Odometry`` specifies), m/s.
+    angular_velocity_rad_s : array_like, shape (3,)
+        Body angular velocity expressed in the body frame, rad/s.
+    stamp : Time, rclpy Time or float
+    frame_id : str, optional
+        Pose frame; default ``"odom"``.
+    child_frame_id : str, optional
+        Body frame; default ``"base_link"``.
+    pose_covariance, twist_covariance : array_like, shape (6, 6) or (36,), optional
+        Row-major covariances over (x, y, z, rotation about x, y, z), m^2, m rad, rad^2 (twist: per s^2); finite.
+        Default all zeros (not estimated).
+
+    Returns
+    -------
+    nav_msgs.msg.Odometry
+
+    Raises
+    ------
+    MessageError
+        For a wrong shape, a non-finite value or a quaternion that is not of unit norm.
+    """
+    position = _finite_vector(position_m, 3, "the odometry position", "m")
+    q = _unit_quaternion(orientation_xyzw, "the odometry orientation")
+    linear = _finite_vector(linear_velocity_m_s, 3, "the odometry linear velocity", "m/s")
+    angular = _finite_vector(angular_velocity_rad_s, 3, "the odometry angular velocity", "rad/s")
+    msg = Odometry()
+    msg.header.stamp = _stamp(stamp)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    pose, twist = msg.pose.pose, msg.twist.twist
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
+    twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in linear)
+    twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular)
+    msg.pose.covariance = _covariance(pose_covariance, 6, "the pose covariance")
+    msg.twist.covariance = _covariance(twist_covariance, 6, "the twist covariance")
+    return msg
+
+
+def odometry_to_arrays(msg: Odometry, frame_id: str | None = ODOM_FRAME, *,
+                       child_frame_id: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pose and velocity of an odometry message.
+
+    Parameters
+    ----------
+    msg : nav_msgs.msg.Odometry
+    frame_id : str or None, optional
+        Frame the pose must be in; default ``"odom"``; None accepts any.
+    child_frame_id : str or None, optional
+        Body frame the message must name; default None (any).
+
+    Returns
+    -------
+    position_m : numpy.ndarray, shape (3,)
+        Body position in ``frame_id``, m.
+    orientation_xyzw : numpy.ndarray, shape (4,)
+        Unit quaternion (renormalised).
+    linear_velocity_m_s, angular_velocity_rad_s : numpy.ndarray, shape (3,)
+        Body velocity in the body frame, m/s and rad/s.  The covariances are not read.
+
+    Raises
+    ------
+    MessageError
+        For a non-finite value, a quaternion whose norm is not within 1e-3 of 1, or another frame.
+    """
+    _check_frame(msg.header, frame_id, "the odometry")
+    if child_frame_id is not None and msg.child_frame_id != child_frame_id:
+        raise MessageError(
+            f"the odometry is of child frame {msg.child_frame_id!r}; child frame {child_frame_id!r} is expected.")
+    pose, twist = msg.pose.pose, msg.twist.twist
+    o = pose.orientation
+    return (_vector3(pose.position, "the odometry position", "m"),
+            _unit_quaternion([o.x, o.y, o.z, o.w], "the odometry orientation"),
+            _vector3(twist.linear, "the odometry linear velocity", "m/s"),
+            _vector3(twist.angular, "the odometry angular velocity", "rad/s"))
+
+
+def imu_message(linear_acceleration_m_s2: Any, stamp: Any, angular_velocity_rad_s: Any = None,
+                orientation_xyzw: Any = None, frame_id: str = BASE_FRAME, *,
+                linear_acceleration_covariance: Any = None, angular_velocity_covariance: Any = None,
+                orientation_covariance: Any = None) -> Imu:
+    """An ``/imu`` message.
+
+    ``sensor_msgs/Imu`` marks a quantity the sensor does not provide by element 0 of its covariance set to -1;
+    an omitted ``angular_velocity_rad_s`` or ``orientation_xyzw`` is written so (values zero, orientation the
+    identity), and an omitted covariance of a provided quantity is all zeros ("unknown").
+
+    Parameters
+    ----------
+    linear_acceleration_m_s2 : array_like, shape (3,)
+        Specific force in the body frame, m/s^2 (what an accelerometer measures: a body at rest on level ground
+        reads ``(0, 0, +g)``, REP 103 z up); finite.
+    stamp : Time, rclpy Time or float
+    angular_velocity_rad_s : array_like, shape (3,), optional
+        Body rates in the body frame, rad/s.
+    orientation_xyzw : array_like, shape (4,), optional
+        Body orientation, unit quaternion (x, y, z, w) (renormalised).
+    frame_id : str, optional
+        Default ``"base_link"``.
+    linear_acceleration_covariance, angular_velocity_covariance, orientation_covariance : array_like, optional
+        Row-major 3 x 3 covariances, shape (3, 3) or (9,), (m/s^2)^2, (rad/s)^2, rad^2; finite.  Refused for a
+        quantity that is not provided.
+
+    Returns
+    -------
+    sensor_msgs.msg.Imu
+
+    Raises
+    ------
+    MessageError
+        For a wrong shape, a non-finite value, a quaternion that is not of unit norm, or a covariance given for a
+        quantity that is not.
+    """
+    acceleration = _finite_vector(linear_acceleration_m_s2, 3, "the linear acceleration", "m/s^2")
+    msg = Imu()
+    msg.header.stamp = _stamp(stamp)
+    msg.header.frame_id = frame_id
+    a = msg.linear_acceleration
+    a.x, a.y, a.z = (float(v) for v in acceleration)
+    msg.linear_acceleration_covariance = _covariance(linear_acceleration_covariance, 3,
+                                                     "the linear acceleration covariance")
+    for what, value, covariance, field in (
+            ("angular velocity", angular_velocity_rad_s, angular_velocity_covariance, "angular_velocity"),
+            ("orientation", orientation_xyzw, orientation_covariance, "orientation")):
+        if value is None:
+            if covariance is not None:
+                raise MessageError(f"the {what} covariance is given but the {what} is not.")
+            unknown = [0.0] * 9
+            unknown[0] = -1.0
+            setattr(msg, field + "_covariance", unknown)
+            continue
+        if field == "orientation":
+            q = _unit_quaternion(value, "the IMU orientation")
+            msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
+        else:
+            w = _finite_vector(value, 3, "the angular velocity", "rad/s")
+            msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in w)
+        setattr(msg, field + "_covariance", _covariance(covariance, 3, f"the {what} covariance"))
+    return msg
+
+
+def imu_to_acceleration(msg: Imu, frame_id: str | None = BASE_FRAME) -> np.ndarray:
+    """The linear acceleration (specific force) of an IMU message, body frame, m/s^2, shape (3,).
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.Imu
+    frame_id : str or None, optional
+        Frame the message must be in; default ``"base_link"``; None accepts any.
+
+    Raises
+    ------
+    MessageError
+        If the message marks the acceleration as not provided (``linear_acceleration_covariance[0] == -1``), a
+        component is not finite, or the frame is another.
+    """
+    _check_frame(msg.header, frame_id, "the IMU message")
+    if len(msg.linear_acceleration_covariance) and msg.linear_acceleration_covariance[0] == -1.0:
+        raise MessageError("the IMU message does not provide a linear acceleration (its covariance[0] is -1).")
+    return _vector3(msg.linear_acceleration, "the IMU linear acceleration", "m/s^2")
