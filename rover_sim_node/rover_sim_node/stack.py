@@ -1,0 +1,505 @@
+"""``stack``: run the whole node suite on one scenario, each node its own process, and summarise the run.
+
+``ros2 run rover_sim_node stack`` does what a launch file does (and what ``stack.launch.py`` does for
+``ros2 launch`` users, from the same node list, :func:`stack_nodes`): it starts
+
+* ``terrain_server`` (rover_sim_node) with the scenario's terrain, written to a file in the run folder so that
+  the map on ``/terrain`` is exactly the simulator's;
+* ``sim`` (rover_sim_node), the simulator standing in for the motors and tachometers, publishing ``/clock``;
+* ``traction_controller`` (rover_traction) with the chosen controller;
+* ``posture_estimator`` and ``force_estimator`` (rover_sim_node);
+
+each from its ``share/<package>/config/<node>.yaml`` parameter file, with ``use_sim_time`` and the stack's
+overrides. Executables are found the way ``ros2 run`` finds them, through the ament index
+(``<prefix>/lib/<package>/<executable>``); where the index does not list a package (the core packages used
+straight from a checkout) the node's module is run with this interpreter. Every node's output goes to
+``<run folder>/<node>.log``.
+
+The stack then publishes the desired speed on ``/cmd_vel``, follows the simulator's and the force estimator's
+``/diagnostics``, prints progress, and when the simulated trial ends (goal reached, stalled, slid back, tipped
+over, time limit) prints a summary: distance, outcome, largest wheel slip, least stability margin, energy, and
+writes it as JSON. It stops every node with SIGINT (then SIGTERM, then SIGKILL) on the way out, also on Ctrl-C.
+Exit status: 0 when the trial ended (whatever its outcome), 1 when a node failed or the run did not finish in
+time, 2 for bad arguments, 130 on Ctrl-C.
+
+Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set, every process keeps
+discovery to this machine (``LOCALHOST``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+__all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "resolve_command", "run_stack", "main",
+           "DEFAULT_SCENARIO", "DEFAULT_CONTROLLER"]
+
+#: The default scenario: see the README (the thesis's step-then-slope course is ``--scenario step_then_slope``).
+DEFAULT_SCENARIO = "slope18_verge"
+#: The default traction controller.
+DEFAULT_CONTROLLER = "fuzzy"
+_CONTROLLERS = ("fuzzy", "pi", "off")
+_STOP_TIMEOUT_S = 10.0
+
+
+@dataclass(frozen=True)
+class StackOptions:
+    """What the stack runs.
+
+    Attributes
+    ----------
+    scenario : str
+        Task of :mod:`rover_traction.tasks` (``TASK_NAMES``).
+    controller : str
+        ``fuzzy``, ``pi`` or ``off``.
+    geometry : str
+        Geometry preset of every node.
+    lockstep : bool
+        The simulator steps as fast as the controller answers (otherwise paced by ``real_time_factor``).
+    real_time_factor : float
+        Simulated seconds per wall second when not in lockstep.
+    control_rate_hz : float
+        Simulator step and control rate, Hz.
+    estimator_rate_hz : float
+        Largest rate of the posture and force estimates, Hz.
+    contact_model : str
+        Contact model of the estimators' inverse kinematics (``exact`` or ``plane``).
+    randomise : bool
+        Randomise the simulated rover around nominal (friction, start, motors).
+    seed : int
+        Seed of the simulator.
+    time_limit_s : float or None
+        Simulated time allowed (None: the scenario's own).
+    """
+
+    scenario: str = DEFAULT_SCENARIO
+    controller: str = DEFAULT_CONTROLLER
+    geometry: str = "fsrl"
+    lockstep: bool = False
+    real_time_factor: float = 1.0
+    control_rate_hz: float = 100.0
+    estimator_rate_hz: float = 10.0
+    contact_model: str = "plane"
+    randomise: bool = False
+    seed: int = 0
+    time_limit_s: float | None = None
+
+    def __post_init__(self) -> None:
+        from rover_traction.tasks import TASK_NAMES
+
+        if self.scenario not in TASK_NAMES:
+            raise ValueError(f"scenario must be one of {', '.join(TASK_NAMES)}; got {self.scenario!r}")
+        if self.controller not in _CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(_CONTROLLERS)}; got {self.controller!r}")
+        if self.contact_model not in ("exact", "plane"):
+            raise ValueError(f"contact_model must be exact or plane; got {self.contact_model!r}")
+        for name, lo, hi in (("real_time_factor", 0.01, 100.0), ("control_rate_hz", 1.0, 1000.0),
+                             ("estimator_rate_hz", 0.1, 1000.0)):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"{name} must be a number in [{lo}, {hi}]; got {value!r}")
+        if self.time_limit_s is not None and not (math.isfinite(self.time_limit_s) and self.time_limit_s > 0):
+            raise ValueError(f"time_limit_s must be > 0 s; got {self.time_limit_s!r}")
+
+
+@dataclass(frozen=True)
+class NodeLaunch:
+    """One node of the stack: what ``ros2 run`` / a launch file's ``Node`` action is given.
+
+    Attributes
+    ----------
+    name : str
+        Node name.
+    package, executable : str
+        ``ros2 run PACKAGE EXECUTABLE``.
+    module : str
+        Python module with ``main()`` (used where the ament index does not list the package).
+    parameters : dict
+        Parameter overrides (applied after the parameter file).
+    params_file : str
+        Parameter file name in ``share/<package>/config``.
+    """
+
+    name: str
+    package: str
+    executable: str
+    module: str
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    params_file: str = ""
+
+
+def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> list[NodeLaunch]:
+    """The nodes of the stack, in start order, with their parameters (the launch file uses the same list).
+
+    Parameters
+    ----------
+    options : StackOptions
+    terrain_file : path
+        Terrain file the terrain server publishes (the scenario's terrain, :func:`write_terrain`).
+
+    Returns
+    -------
+    list of NodeLaunch
+    """
+    sim_time = {"use_sim_time": True}
+    sim = {"scenario": options.scenario, "geometry": options.geometry, "lockstep": bool(options.lockstep),
+           "real_time_factor": float(options.real_time_factor), "control_rate_hz": float(options.control_rate_hz),
+           "randomise": bool(options.randomise), "seed": int(options.seed)}
+    estimators = {**sim_time, "geometry": options.geometry, "contact_model": options.contact_model,
+                  "rate_hz": float(options.estimator_rate_hz)}
+    return [
+        NodeLaunch("terrain_server", "rover_sim_node", "terrain_server", "rover_sim_node.terrain_server",
+                   {"terrain": str(terrain_file)}, "terrain_server.yaml"),
+        NodeLaunch("sim", "rover_sim_node", "sim", "rover_sim_node.sim", sim, "sim.yaml"),
+        NodeLaunch("traction_controller", "rover_traction", "traction_controller",
+                   "rover_traction.traction_controller_node",
+                   {**sim_time, "controller": options.controller, "geometry": options.geometry,
+                    "control_period_s": 1.0 / float(options.control_rate_hz)}, "traction_controller.yaml"),
+        NodeLaunch("posture_estimator", "rover_sim_node", "posture_estimator", "rover_sim_node.posture_estimator",
+                   estimators, "posture_estimator.yaml"),
+        NodeLaunch("force_estimator", "rover_sim_node", "force_estimator", "rover_sim_node.force_estimator",
+                   estimators, "force_estimator.yaml"),
+    ]
+
+
+def write_terrain(options: StackOptions, folder: Path) -> Path:
+    """Write the scenario's terrain to ``folder/terrain.npz`` and return the path."""
+    from rover_model.geometry import preset
+    from rover_traction.tasks import make_task
+
+    task = make_task(options.scenario, geometry=preset(options.geometry))
+    return task.terrain.save(folder / "terrain.npz")
+
+
+def _parameter_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def resolve_command(node: NodeLaunch) -> list[str]:
+    """The command line that runs a node like ``ros2 run``, with its parameter file and overrides.
+
+    The executable is ``<prefix>/lib/<package>/<executable>`` of the ament index; where the index does not list
+    the package, the node's module is run with this interpreter and no parameter file (the declared defaults
+    are the file's).
+    """
+    args = ["--ros-args", "-r", f"__node:={node.name}"]
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix, get_package_share_directory
+        try:
+            prefix = Path(get_package_prefix(node.package))
+            exe = prefix / "lib" / node.package / node.executable
+            if not exe.is_file():
+                raise PackageNotFoundError(node.package)
+            command = [str(exe)]
+            config = Path(get_package_share_directory(node.package)) / "config" / node.params_file
+            if node.params_file and config.is_file():
+                args += ["--params-file", str(config)]
+        except PackageNotFoundError:
+            command = [sys.executable, "-m", node.module]
+    except ImportError:
+        command = [sys.executable, "-m", node.module]
+    for key, value in node.parameters.items():
+        args += ["-p", f"{key}:={_parameter_text(value)}"]
+    return command + args
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run of the stack did.
+
+    Attributes
+    ----------
+    scenario, controller : str
+    outcome : str
+        The simulator's outcome (``REACHED``, ``STALLED``, ``SLID_BACK``, ``TIPPED``, ``TIMEOUT``, ``NO_POSTURE``),
+        or why the run stopped early (``INTERRUPTED``, ``NODE_FAILED``, ``NO_RESULT``).
+    sim_time_s : float
+        Simulated time at the end, s.
+    wall_time_s : float
+        Wall time from the start of the nodes, s.
+    distance_m : float
+        Distance driven along the heading, m.
+    max_slip : float
+        Largest kinematic wheel slip (0 rolling, 1 spinning or dragged).
+    min_stability_margin : float
+        Least force-angle stability margin seen (simulator and force estimator), normalised (1 on flat ground).
+    energy_j : float
+        Winding energy of the motors, J.
+    real_time_factor : float
+        Simulated seconds per wall second over the run.
+    failed_nodes : tuple of str
+        Nodes that exited on their own.
+    """
+
+    scenario: str
+    controller: str
+    outcome: str
+    sim_time_s: float
+    wall_time_s: float
+    distance_m: float
+    max_slip: float
+    min_stability_margin: float
+    energy_j: float
+    real_time_factor: float
+    failed_nodes: tuple[str, ...] = ()
+
+    def text(self) -> str:
+        """The summary as the few lines the stack prints."""
+        return "\n".join([
+            f"scenario {self.scenario}, controller {self.controller}: {self.outcome}",
+            f"  distance             {self.distance_m:.3f} m",
+            f"  simulated time       {self.sim_time_s:.2f} s ({self.wall_time_s:.1f} s wall, "
+            f"{self.real_time_factor:.2f}x real time)",
+            f"  max wheel slip       {self.max_slip:.3f}",
+            f"  min stability margin {self.min_stability_margin:.3f}",
+            f"  energy               {self.energy_j:.3f} J",
+        ] + ([f"  failed nodes         {', '.join(self.failed_nodes)}"] if self.failed_nodes else []))
+
+
+class _Monitor:
+    """An rclpy node of the stack's own: publishes ``/cmd_vel`` and follows ``/diagnostics``."""
+
+    def __init__(self, speed_m_s: float):
+        import rclpy
+        from rclpy.node import Node
+
+        from rover_msgs_py.conversions import status_values, velocity_to_twist
+        from rover_msgs_py.interface import CMD_VEL_TOPIC, COMMAND_QOS, DIAGNOSTICS_TOPIC, TOPICS
+
+        self._rclpy = rclpy
+        self._status_values = status_values
+        self.node = Node("stack_monitor")
+        self.sim: dict[str, str] = {}
+        self.rover: dict[str, str] = {}
+        self.min_margin = math.inf
+        self._cmd = self.node.create_publisher(TOPICS[CMD_VEL_TOPIC].msg_type, CMD_VEL_TOPIC, COMMAND_QOS)
+        self._twist = velocity_to_twist(speed_m_s, 0.0)
+        spec = TOPICS[DIAGNOSTICS_TOPIC]
+        self.node.create_subscription(spec.msg_type, DIAGNOSTICS_TOPIC, self._on_diagnostics, spec.qos)
+        self.node.create_timer(0.5, lambda: self._cmd.publish(self._twist))
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            values = self._status_values(status)
+            if status.name.endswith(": simulator"):
+                self.sim = values
+            elif status.name.endswith(": rover"):
+                self.rover = values
+            margin = _number(values.get("stability_margin"))
+            if margin is not None:
+                self.min_margin = min(self.min_margin, margin)
+
+    def spin_once(self, timeout_s: float) -> None:
+        self._rclpy.spin_once(self.node, timeout_sec=timeout_s)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+
+
+def _number(text: Any) -> float | None:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _stop(processes: Mapping[str, subprocess.Popen]) -> None:
+    """SIGINT every running node, then SIGTERM, then SIGKILL, each after a bounded wait."""
+    for sig, wait_s in ((signal.SIGINT, _STOP_TIMEOUT_S), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+        running = [p for p in processes.values() if p.poll() is None]
+        if not running:
+            return
+        for p in running:
+            try:
+                p.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline and any(p.poll() is None for p in running):
+            time.sleep(0.05)
+
+
+def _tail(path: Path, lines: int = 15) -> str:
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float = 5.0,
+              wall_timeout_s: float | None = None, echo=print) -> RunSummary:
+    """Start the nodes, run the scenario to its end and return the summary (the nodes are stopped on return).
+
+    Parameters
+    ----------
+    options : StackOptions
+    run_dir : Path
+        Folder for the terrain file, the nodes' logs and ``summary.json``.
+    progress_period_s : float
+        Wall seconds between progress lines (0: none).
+    wall_timeout_s : float, optional
+        Give up after this many wall seconds (default: the simulated time limit over the real-time factor,
+        times 3, plus 60 s).
+    echo : callable(str)
+        Where progress and the summary go.
+
+    Returns
+    -------
+    RunSummary
+    """
+    import rclpy
+
+    from rover_model.geometry import preset
+    from rover_traction.tasks import make_task
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    task = make_task(options.scenario, geometry=preset(options.geometry))
+    time_limit = options.time_limit_s or task.time_limit_s
+    terrain_file = write_terrain(options, run_dir)
+    nodes = stack_nodes(options, terrain_file)
+    if wall_timeout_s is None:
+        pace = 1.0 if options.lockstep else options.real_time_factor
+        wall_timeout_s = 3.0 * time_limit / pace + 60.0
+    env = dict(os.environ)
+    if "ROS_LOCALHOST_ONLY" not in env:
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    processes: dict[str, subprocess.Popen] = {}
+    logs: dict[str, Path] = {}
+    failed: list[str] = []
+    outcome = "NO_RESULT"
+    start = time.monotonic()
+    rclpy.init()
+    monitor = _Monitor(task.desired_wheel_speed_rad_s * task.geometry.wheel_radius_m)
+    try:
+        for node in nodes:
+            logs[node.name] = run_dir / f"{node.name}.log"
+            command = resolve_command(node)
+            with open(logs[node.name], "w") as log:
+                log.write("$ " + " ".join(command) + "\n")
+                log.flush()
+                # Own session: a Ctrl-C in the terminal reaches the stack, which stops the nodes in order.
+                processes[node.name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                                        start_new_session=True)
+        echo(f"stack: {len(nodes)} nodes started ({', '.join(n.name for n in nodes)}); logs in {run_dir}")
+        echo(f"stack: scenario {options.scenario} ({task.terrain.name}), controller {options.controller}, "
+             f"goal {task.goal_distance_m:.2f} m, time limit {time_limit:.0f} s, "
+             + ("lockstep" if options.lockstep else f"real-time factor {options.real_time_factor:g}"))
+        last_progress = time.monotonic()
+        while True:
+            monitor.spin_once(0.1)
+            for name, p in processes.items():
+                if p.poll() is not None and name not in failed:
+                    failed.append(name)
+                    echo(f"stack: node {name} exited with status {p.returncode}; last lines of {logs[name]}:\n"
+                         + _tail(logs[name]))
+            if failed:
+                outcome = "NODE_FAILED"
+                break
+            sim = monitor.sim
+            sim_outcome = sim.get("outcome", "")
+            sim_time = _number(sim.get("time_s")) or 0.0
+            if sim_outcome and sim_outcome not in ("RUNNING", "running"):
+                outcome = sim_outcome
+                break
+            if sim_time >= time_limit:
+                outcome = "TIMEOUT"
+                break
+            now = time.monotonic()
+            if now - start > wall_timeout_s:
+                outcome = "NO_RESULT"
+                echo(f"stack: no outcome after {wall_timeout_s:.0f} s wall; stopping")
+                break
+            if progress_period_s > 0 and now - last_progress >= progress_period_s:
+                last_progress = now
+                if sim:
+                    echo(f"stack: t = {sim_time:6.1f} s  distance {(_number(sim.get('distance_m')) or 0):.3f} m"
+                         f" of {task.goal_distance_m:.2f} m  ({sim.get('real_time_factor', '?')}x real time, "
+                         f"watchdog {sim.get('watchdog', '?')})")
+                else:
+                    echo("stack: waiting for the simulator's status ...")
+    except KeyboardInterrupt:
+        outcome = "INTERRUPTED"
+        echo("stack: interrupted; stopping the nodes")
+    finally:
+        wall = time.monotonic() - start
+        sim = dict(monitor.sim)
+        min_margin = monitor.min_margin
+        monitor.close()
+        rclpy.try_shutdown()
+        _stop(processes)
+    sim_time = _number(sim.get("time_s")) or 0.0
+    summary = RunSummary(
+        scenario=options.scenario, controller=options.controller, outcome=outcome, sim_time_s=sim_time,
+        wall_time_s=wall, distance_m=_number(sim.get("distance_m")) or 0.0,
+        max_slip=_number(sim.get("max_slip")) or 0.0,
+        min_stability_margin=min_margin if math.isfinite(min_margin) else float("nan"),
+        energy_j=_number(sim.get("energy_j")) or 0.0,
+        real_time_factor=sim_time / wall if wall > 0 else 0.0, failed_nodes=tuple(failed))
+    (run_dir / "summary.json").write_text(json.dumps(asdict(summary), indent=2) + "\n")
+    return summary
+
+
+def _parser() -> argparse.ArgumentParser:
+    from rover_traction.tasks import TASK_NAMES
+
+    p = argparse.ArgumentParser(
+        prog="stack", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Run the rover node suite (terrain server, simulator, traction controller, posture and force "
+                    "estimators), each node its own process, on one scenario in simulated time; print progress "
+                    "and a summary (distance, outcome, max slip, min stability margin, energy).")
+    p.add_argument("--scenario", choices=TASK_NAMES, default=DEFAULT_SCENARIO, help="task to drive")
+    p.add_argument("--controller", choices=_CONTROLLERS, default=DEFAULT_CONTROLLER, help="traction controller")
+    p.add_argument("--geometry", default="fsrl", help="rover geometry preset (fsrl, lsr1)")
+    pace = p.add_mutually_exclusive_group()
+    pace.add_argument("--lockstep", action="store_true",
+                      help="step the simulator as fast as the controller answers")
+    pace.add_argument("--real-time-factor", type=float, default=1.0,
+                      help="simulated seconds per wall second (not with --lockstep)")
+    p.add_argument("--control-rate-hz", type=float, default=100.0, help="simulator and control rate, Hz")
+    p.add_argument("--time-limit-s", type=float, default=None, help="simulated time allowed (default: the task's)")
+    p.add_argument("--randomise", action="store_true", help="randomise the rover around nominal")
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulator")
+    p.add_argument("--run-dir", type=Path, default=None,
+                   help="folder for logs, the terrain file and summary.json (default: a new temporary folder)")
+    p.add_argument("--progress-period-s", type=float, default=5.0, help="wall seconds between progress lines")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        options = StackOptions(scenario=args.scenario, controller=args.controller, geometry=args.geometry,
+                               lockstep=args.lockstep, real_time_factor=args.real_time_factor,
+                               control_rate_hz=args.control_rate_hz, randomise=args.randomise, seed=args.seed,
+                               time_limit_s=args.time_limit_s)
+    except ValueError as error:
+        print(f"stack: {error}", file=sys.stderr)
+        return 2
+    run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="rover_stack_"))
+    summary = run_stack(options, run_dir=run_dir, progress_period_s=args.progress_period_s,
+                        echo=lambda text: print(text, flush=True))
+    print(summary.text(), flush=True)
+    print(f"stack: summary written to {run_dir / 'summary.json'}", flush=True)
+    if summary.outcome == "INTERRUPTED":
+        return 130
+    return 1 if summary.outcome in ("NODE_FAILED", "NO_RESULT") else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
