@@ -11,6 +11,9 @@
   <exec_depend>rover_model</exec_depend>
   <exec_depend>rover_traction</exec_depend>
   <exec_depend>rover_msgs_py</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

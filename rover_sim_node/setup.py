@@ -38,6 +38,10 @@ setup(
     entry_points={
         'console_scripts': [
             'terrain_server = rover_sim_node.terrain_server:main',
+            'force_estimator = rover_sim_node.force_estimator:main',
+            'sim = rover_sim_node.sim:main',
+            'posture_estimator = rover_sim_node.posture_estimator:main',
+            'stack = rover_sim_node.stack:main',
         ],
     },
 )

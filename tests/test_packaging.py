@@ -24,18 +24,19 @@ PACKAGES = ('rover_model', 'rover_traction', 'rover_msgs_py', 'rover_sim_node')
 
 EXEC_DEPENDS = {
     'rover_model': {'python3-numpy', 'python3-scipy', 'python3-yaml'},
-    'rover_traction': {'rover_model'},
+    'rover_traction': {'rover_model', 'rclpy', 'rover_msgs_py', 'rcl_interfaces', 'diagnostic_msgs'},
     'rover_msgs_py': {'rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'nav_msgs',
                       'diagnostic_msgs', 'visualization_msgs', 'rosgraph_msgs',
-                      'builtin_interfaces', 'rover_model'},
-    'rover_sim_node': {'rclpy', 'rover_model', 'rover_traction', 'rover_msgs_py'},
+                      'builtin_interfaces', 'rover_model', 'std_srvs'},
+    'rover_sim_node': {'rclpy', 'rover_model', 'rover_traction', 'rover_msgs_py', 'ament_index_python', 'launch',
+                       'launch_ros'},
 }
 
 # Executables that `ros2 run <package> <name>` must find (console_scripts).
 EXECUTABLES = {
     'rover_model': ['posture_demo', 'statics_figures'],
-    'rover_traction': ['rover-eval'],
-    'rover_sim_node': ['terrain_server'],
+    'rover_traction': ['rover-eval', 'traction_controller'],
+    'rover_sim_node': ['terrain_server', 'posture_estimator', 'sim', 'force_estimator', 'stack'],
 }
 
 EMAIL = re.compile(r'^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$')

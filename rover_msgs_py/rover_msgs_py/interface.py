@@ -269,3 +269,57 @@ CONTROLLER_DIAGNOSTIC_KEYS = ("controller", "command_age_s")
 SLIP_WARN_RATIO = 0.8
 #: A wheel's status is WARN from this ratio of commanded to maximum torque on.
 TORQUE_WARN_RATIO = 0.9
+
+# ------------------------------------------------------------------------------------------------------- services
+from std_srvs.srv import SetBool, Trigger  # noqa: E402  (imported with the services it serves)
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    """One service of the interface.
+
+    Attributes
+    ----------
+    name : str
+        Absolute service name.
+    srv_type : type
+        Service class (for ``create_service`` / ``create_client``).
+    description : str
+        What a call does.
+    """
+
+    name: str
+    srv_type: Any
+    description: str
+
+    @property
+    def type_name(self) -> str:
+        """Full interface name, e.g. ``"std_srvs/srv/Trigger"``."""
+        module = self.srv_type.__module__.split(".")[0]
+        return f"{module}/srv/{self.srv_type.__name__}"
+
+
+#: The simulator's reset: the trial restarts at its start pose, at rest; ``/clock`` keeps running forward.
+SIM_RESET_SERVICE = "/sim/reset"
+#: The simulator's pause: ``data = true`` pauses (no step, no ``/clock``), ``false`` resumes.
+SIM_PAUSE_SERVICE = "/sim/pause"
+
+#: Every service of the interface by name (read-only mapping).
+SERVICES: MappingProxyType = MappingProxyType({spec.name: spec for spec in [
+    ServiceSpec(SIM_RESET_SERVICE, Trigger,
+                "restart the simulated trial at its start, at rest (sim time keeps increasing)"),
+    ServiceSpec(SIM_PAUSE_SERVICE, SetBool, "pause (data true) or resume (data false) the simulation"),
+]})
+
+#: Keys of the simulator's status (``"<node>: simulator"``), in their order.  Times in simulated seconds except
+#: ``real_time_factor`` (simulated per wall second); ``watchdog`` is one of :data:`SIM_WATCHDOG_STATES`.
+SIM_DIAGNOSTIC_KEYS = ("scenario", "mode", "paused", "time_s", "clock_s", "steps", "distance_m", "outcome",
+                       "real_time_factor", "watchdog", "command_age_s", "missed_periods", "late_steps",
+                       "lockstep_timeouts", "invalid_commands", "resets", "stability_margin", "max_slip",
+                       "energy_j")
+#: Watchdog states of the simulator: no command since the start or the last reset, commands fresh, commands
+#: older than ``command_timeout_s`` (zero torques applied).
+SIM_WATCHDOG_STATES = ("no_command", "ok", "stale")
+
+__all__ += ["ServiceSpec", "SERVICES", "SIM_RESET_SERVICE", "SIM_PAUSE_SERVICE", "SIM_DIAGNOSTIC_KEYS",
+            "SIM_WATCHDOG_STATES"]

@@ -1,0 +1,57 @@
+"""Launch the rover node suite on one scenario: ``ros2 launch rover_sim_node stack.launch.py``.
+
+The same nodes, parameter files and overrides as ``ros2 run rover_sim_node stack`` starts (both take them from
+:func:`rover_sim_node.stack.stack_nodes`); the stack also publishes the desired speed on ``/cmd_vel`` and
+summarises the run, which a launch file does not (the traction controller's ``default_speed_m_s`` drives the
+rover until a ``/cmd_vel`` arrives). Arguments::
+
+    ros2 launch rover_sim_node stack.launch.py scenario:=step_then_slope controller:=pi lockstep:=true
+"""
+
+import os
+import tempfile
+from pathlib import Path
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from rover_sim_node.stack import DEFAULT_CONTROLLER, DEFAULT_SCENARIO, StackOptions, stack_nodes, write_terrain
+
+ARGUMENTS = (
+    ("scenario", DEFAULT_SCENARIO, "task of rover_traction.tasks to drive"),
+    ("controller", DEFAULT_CONTROLLER, "traction controller: fuzzy, pi or off"),
+    ("geometry", "fsrl", "rover geometry preset"),
+    ("lockstep", "false", "step the simulator as fast as the controller answers"),
+    ("real_time_factor", "1.0", "simulated seconds per wall second (without lockstep)"),
+    ("control_rate_hz", "100.0", "simulator and control rate, Hz"),
+)
+
+
+def _nodes(context):
+    def arg(name):
+        return LaunchConfiguration(name).perform(context)
+
+    options = StackOptions(scenario=arg("scenario"), controller=arg("controller"), geometry=arg("geometry"),
+                           lockstep=arg("lockstep").lower() in ("true", "1", "yes"),
+                           real_time_factor=float(arg("real_time_factor")),
+                           control_rate_hz=float(arg("control_rate_hz")))
+    terrain = write_terrain(options, Path(tempfile.mkdtemp(prefix="rover_launch_")))
+    actions = []
+    for node in stack_nodes(options, terrain):
+        config = os.path.join(get_package_share_directory(node.package), "config", node.params_file)
+        actions.append(Node(package=node.package, executable=node.executable, name=node.name,
+                            parameters=[config, dict(node.parameters)], output="screen"))
+    return actions
+
+
+def generate_launch_description():
+    if "ROS_LOCALHOST_ONLY" not in os.environ:
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return LaunchDescription([
+        *(DeclareLaunchArgument(name, default_value=default, description=text)
+          for name, default, text in ARGUMENTS),
+        OpaqueFunction(function=_nodes),
+    ])

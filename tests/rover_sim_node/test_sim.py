@@ -1,0 +1,537 @@
+"""The simulator node ``sim`` as a real process: topics, lockstep against the offline simulator, watchdog,
+refused commands, services, parameters, clean shutdown.
+
+The node is the colcon-installed executable, started as ``ros2 run rover_sim_node sim`` does (an environment
+sourced from ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
+``<prefix>/lib/rover_sim_node/sim``).  The test process talks to it through an rclpy node of its own context in
+the test's ROS domain, with the standard message types, and plays the traction controller: it answers each
+``/joint_states`` sample with one torque command.  The oracle is :class:`rover_traction.simulation.RoverSimulator`
+run in the test process with the same task, seed, sensors and commands.  Every wait is bounded by a deadline;
+the flat course and short runs keep the file fast.
+"""
+
+import math
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+from numpy.testing import assert_allclose
+
+pytestmark = pytest.mark.ros
+
+PACKAGE = "rover_sim_node"
+EXECUTABLE = "sim"
+NODE = "sim"
+START_TIMEOUT_S = 20.0   # process start, discovery and the first status
+REPLY_TIMEOUT_S = 10.0   # one service reply or one message
+EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
+#: Constant answer of the test controller, N m, wheel order (different per wheel, so that the order shows).
+TORQUES_NM = (0.30, 0.32, 0.28, 0.31, 0.29, 0.33)
+#: Oracle tolerance: the node runs the same float64 code on the same inputs.
+EXACT = dict(rtol=0.0, atol=1e-12)
+
+
+@pytest.fixture
+def ros():
+    """The modules under test, imported only when the ``ros`` marker let the test run."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+
+    from rover_msgs_py import conversions, interface
+    from rover_sim_node import sim
+
+    class Namespace:
+        pass
+
+    ns = Namespace()
+    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter = rclpy, SingleThreadedExecutor, Parameter
+    ns.parameter_value_to_python = parameter_value_to_python
+    ns.DiagnosticArray, ns.DiagnosticStatus = DiagnosticArray, DiagnosticStatus
+    ns.GetParameters, ns.SetParameters = GetParameters, SetParameters
+    ns.Reliability, ns.Durability = ReliabilityPolicy, DurabilityPolicy
+    ns.Float64MultiArray = Float64MultiArray
+    ns.conv, ns.iface, ns.sim = conversions, interface, sim
+    return ns
+
+
+@pytest.fixture
+def start_sim(ros_env, ros_ws_install, tmp_path):
+    """Callable ``start_sim(*ros_args) -> Popen`` running the installed executable like ``ros2 run``.
+
+    The process is bash exec'ing the executable, so its pid is the node's.  Output goes to files in
+    ``tmp_path``.  Every process still running at teardown is killed.
+    """
+    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
+                   f"print(get_package_prefix({PACKAGE!r}))")
+    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
+              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
+              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
+    processes = []
+
+    def start(*ros_args):
+        args = ["--ros-args", *ros_args] if ros_args else []
+        index = len(processes)
+        out = open(tmp_path / f"sim{index}.out", "w")
+        err = open(tmp_path / f"sim{index}.err", "w")
+        process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env,
+                                   cwd=tmp_path, stdout=out, stderr=err)
+        out.close()
+        err.close()
+        process.log = lambda: ((tmp_path / f"sim{index}.out").read_text()
+                               + (tmp_path / f"sim{index}.err").read_text())
+        processes.append(process)
+        return process
+
+    yield start
+    for process in processes:
+        if process.poll() is None:
+            process.kill()
+            process.wait(timeout=EXIT_TIMEOUT_S)
+
+
+class Client:
+    """The test's rclpy node: subscribes every topic of the simulator, plays the controller, calls services."""
+
+    def __init__(self, ros, domain_id):
+        self.ros = ros
+        iface = ros.iface
+        self.context = ros.rclpy.Context()
+        ros.rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = ros.rclpy.create_node("sim_test", context=self.context)
+        self.executor = ros.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.received = {topic: [] for topic in (iface.CLOCK_TOPIC, iface.JOINT_STATES_TOPIC, iface.IMU_TOPIC,
+                                                  iface.ODOM_TOPIC, iface.GROUND_TRUTH_POSE_TOPIC)}
+        for topic in self.received:
+            spec = iface.TOPICS[topic]   # the interface's QoS: best effort for /clock and /imu
+            self.node.create_subscription(spec.msg_type, topic, self._store(topic), spec.qos)
+        self.statuses = []
+        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      iface.TOPICS[iface.DIAGNOSTICS_TOPIC].qos)
+        command = iface.TOPICS[iface.WHEEL_EFFORT_COMMAND_TOPIC]
+        self.command_pub = self.node.create_publisher(command.msg_type, command.name, command.qos)
+        self.answering = False       # answer each /joint_states sample with TORQUES_NM
+        self.answered_stamps = []    # stamps (s) of the samples answered
+        self._clients = {name: self.node.create_client(spec.srv_type, name) for name, spec in iface.SERVICES.items()}
+        self._set = self.node.create_client(ros.SetParameters, f"/{NODE}/set_parameters")
+        self._get = self.node.create_client(ros.GetParameters, f"/{NODE}/get_parameters")
+
+    def _store(self, topic):
+        def callback(msg):
+            self.received[topic].append(msg)
+            if topic == self.ros.iface.JOINT_STATES_TOPIC and self.answering:
+                self.command_pub.publish(self.ros.conv.torques_to_command(TORQUES_NM))
+                self.answered_stamps.append(stamp_s(self.ros, msg))
+        return callback
+
+    def _on_diagnostics(self, msg):
+        self.statuses += [s for s in msg.status if s.name == f"{NODE}: simulator"]
+
+    def spin_until(self, predicate, timeout_s, process=None):
+        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.02)
+            if predicate():
+                return True
+            if process is not None and process.poll() is not None:
+                return False
+        return False
+
+    def spin_for(self, duration_s):
+        self.spin_until(lambda: False, duration_s)
+
+    def wait_connected(self, process):
+        """Wait until every simulator topic, the command subscription and the services are matched."""
+        topics = list(self.received) + [self.ros.iface.DIAGNOSTICS_TOPIC]
+        ok = self.spin_until(lambda: all(self.node.count_publishers(t) >= 1 for t in topics)
+                             and self.command_pub.get_subscription_count() >= 1, START_TIMEOUT_S, process)
+        assert ok, f"the simulator's endpoints did not appear (exit code {process.poll()}):\n{process.log()}"
+        for client in self._clients.values():
+            assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"{client.srv_name} is not offered"
+
+    def call(self, service, **fields):
+        """Call one of the interface's services; the response."""
+        client = self._clients[service]
+        request = self.ros.iface.SERVICES[service].srv_type.Request(**fields)
+        future = client.call_async(request)
+        assert self.spin_until(future.done, REPLY_TIMEOUT_S), f"no reply from {service}"
+        return future.result()
+
+    def _call(self, client, request):
+        assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"{client.srv_name} is not offered"
+        future = client.call_async(request)
+        assert self.spin_until(future.done, REPLY_TIMEOUT_S), f"no reply from {client.srv_name}"
+        return future.result()
+
+    def set_parameter(self, name, value):
+        """One ``SetParameters`` call (as ``ros2 param set``); the result of the parameter."""
+        request = self.ros.SetParameters.Request()
+        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
+        (result,) = self._call(self._set, request).results
+        return result
+
+    def get_parameters(self, *names):
+        request = self.ros.GetParameters.Request()
+        request.names = list(names)
+        return [self.ros.parameter_value_to_python(v) for v in self._call(self._get, request).values]
+
+    def send(self, data):
+        """Publish a raw ``Float64MultiArray`` command (no validation on this side)."""
+        self.command_pub.publish(self.ros.Float64MultiArray(data=[float(x) for x in data]))
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.ros.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def client(ros, ros_env):
+    """A :class:`Client` on the domain of ``ros_env``, closed after the test."""
+    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
+    yield c
+    c.close()
+
+
+def stamp_s(ros, msg):
+    return ros.conv.seconds_from_stamp(msg.header.stamp)
+
+
+def _values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _wait_status(client, process, level=None, after=0, **expected):
+    """Spin until a status (from index ``after`` on) with ``level`` and the expected values arrives; return it."""
+    def match(s):
+        return (level is None or s.level == level) and all(_values(s).get(k) == v for k, v in expected.items())
+
+    found = client.spin_until(lambda: any(match(s) for s in client.statuses[after:]), REPLY_TIMEOUT_S, process)
+    assert found, (f"no status with level {level!r} and {expected} (exit code {process.poll()}); last: "
+                   f"{[(s.level, s.message, _values(s)) for s in client.statuses[-2:]]}\n{process.log()}")
+    return next(s for s in reversed(client.statuses) if match(s))
+
+
+def _stop(process, signum):
+    process.send_signal(signum)
+    try:
+        code = process.wait(timeout=EXIT_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
+    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
+    assert "Traceback" not in process.log(), process.log()
+
+
+def _check_endpoints(ros, client):
+    """Types and QoS of the simulator's publishers, its command subscription and its services."""
+    iface, node = ros.iface, client.node
+    for topic in list(client.received) + [iface.DIAGNOSTICS_TOPIC]:
+        spec = iface.TOPICS[topic]
+        infos = [i for i in node.get_publishers_info_by_topic(topic) if i.node_name == NODE]
+        assert len(infos) == 1, f"{topic}: publishers {infos}"
+        assert infos[0].topic_type == spec.type_name
+        assert infos[0].qos_profile.reliability == spec.qos.reliability, topic
+        assert infos[0].qos_profile.durability == spec.qos.durability, topic
+    assert iface.TOPICS[iface.CLOCK_TOPIC].qos.reliability == ros.Reliability.BEST_EFFORT
+    assert iface.TOPICS[iface.IMU_TOPIC].qos.reliability == ros.Reliability.BEST_EFFORT
+    spec = iface.TOPICS[iface.WHEEL_EFFORT_COMMAND_TOPIC]
+    infos = [i for i in node.get_subscriptions_info_by_topic(spec.name) if i.node_name == NODE]
+    assert len(infos) == 1 and infos[0].topic_type == "std_msgs/msg/Float64MultiArray"
+    assert infos[0].qos_profile.reliability == ros.Reliability.RELIABLE
+    services = dict(node.get_service_names_and_types())
+    assert services[iface.SIM_RESET_SERVICE] == ["std_srvs/srv/Trigger"]
+    assert services[iface.SIM_PAUSE_SERVICE] == ["std_srvs/srv/SetBool"]
+
+
+def _oracle(steps, seed):
+    """The readings after 0..steps steps of the flat task with TORQUES_NM, and the final results, offline."""
+    from rover_traction.simulation import Randomisation, RoverSimulator, SensorParams, make_task
+
+    sim = RoverSimulator(make_task("flat"), n_trials=1, seed=seed, control_rate_hz=100.0, sensors=SensorParams(),
+                         randomisation=Randomisation(mu_rel_sd=0.0, start_sd_m=0.0, motor_rel_sd=0.0,
+                                                     sensor_noise=True), hold_start=True)
+    readings = []
+    for k in range(steps + 1):
+        sim.sample_tachometers()
+        readings.append(sim.readings())
+        if k < steps:
+            sim.advance(np.array(TORQUES_NM))
+    return readings, sim.results()
+
+
+# ---------------------------------------------------------------------------------------------------- tests
+def test_lockstep_equals_offline_simulator_topics_services_and_sigint(ros, client, start_sim):
+    iface = ros.iface
+    dt = 0.01
+    seed = 3
+    process = start_sim("-p", "scenario:=flat", "-p", "lockstep:=true", "-p", "start_paused:=true",
+                        "-p", "lockstep_timeout_s:=30.0", "-p", f"seed:={seed}")
+    client.wait_connected(process)
+    status = _wait_status(client, process, ros.DiagnosticStatus.OK, paused="true", steps="0")
+    assert _values(status)["mode"] == "lockstep" and _values(status)["scenario"] == "flat"
+    assert list(_values(status))[:len(iface.SIM_DIAGNOSTIC_KEYS)] == list(iface.SIM_DIAGNOSTIC_KEYS)
+    _check_endpoints(ros, client)
+    assert client.received[iface.JOINT_STATES_TOPIC] == [], "a paused simulator published a sample"
+
+    # Resume: the node publishes sample 0, the test answers every sample, the node steps on each answer.
+    client.answering = True
+    assert client.call(iface.SIM_PAUSE_SERVICE, data=False).success
+    joints = client.received[iface.JOINT_STATES_TOPIC]
+    assert client.spin_until(lambda: len(joints) >= 60, 3 * REPLY_TIMEOUT_S, process), (
+        f"{len(joints)} samples only\n{process.log()}")
+    reply = client.call(iface.SIM_PAUSE_SERVICE, data=True)
+    assert reply.success and "paused" in reply.message
+    client.answering = False
+    n_status = len(client.statuses)
+    status = _wait_status(client, process, paused="true", after=n_status)
+    steps = int(_values(status)["steps"])
+    assert client.spin_until(lambda: len(joints) == steps + 1, REPLY_TIMEOUT_S, process)
+    client.spin_for(0.3)
+    # Paused: nothing more is published, /clock stands still.
+    assert len(joints) == steps + 1, "samples published while paused"
+    assert _values(status)["lockstep_timeouts"] == "0"   # every step used the test's answer
+    assert _values(status)["watchdog"] == "ok"
+
+    # Every sample equals the offline simulator's after the same number of steps with the same torques.
+    readings, results = _oracle(steps, seed)
+    stamps = [stamp_s(ros, m) for m in joints]
+    assert_allclose(stamps, dt * np.arange(steps + 1), atol=1e-9)
+    for k, msg in enumerate(joints):
+        assert list(msg.name) == list(iface.WHEEL_JOINTS + iface.SUSPENSION_JOINTS)
+        rd = readings[k]
+        assert_allclose(msg.position[:6], rd.wheel_positions_rad[0], **EXACT)
+        assert_allclose(msg.velocity[:6], rd.wheel_speeds_rad_s[0], **EXACT)        # tachometers
+        assert_allclose(msg.effort[:6], rd.wheel_efforts_nm[0], **EXACT)            # output torques
+        assert_allclose(msg.position[6:], rd.suspension_angles_rad[0], **EXACT)     # potentiometers
+    assert float(_values(status)["distance_m"]) == pytest.approx(float(results.distance_m[0]), abs=1e-12)
+    assert float(_values(status)["energy_j"]) == pytest.approx(float(results.energy_j[0]), abs=1e-12)
+    assert readings[-1].distance_m[0] > 1e-4, "the test torques did not move the rover"
+    assert min(joints[-1].effort[:6]) > 0.0                                        # the motors drive
+
+    poses = client.received[iface.GROUND_TRUTH_POSE_TOPIC]
+    assert len(poses) == steps + 1
+    for msg in poses:
+        k = round(stamp_s(ros, msg) / dt)
+        position, quaternion = ros.conv.pose_stamped_to_arrays(msg, frame_id=iface.MAP_FRAME)
+        assert_allclose(position, readings[k].body_position_m[0], **EXACT)
+        assert_allclose(quaternion, readings[k].body_quaternion_xyzw[0], atol=1e-12)
+    odometry = client.received[iface.ODOM_TOPIC]
+    assert len(odometry) == steps + 1
+    for msg in odometry:
+        k = round(stamp_s(ros, msg) / dt)
+        assert msg.header.frame_id == iface.ODOM_FRAME and msg.child_frame_id == iface.BASE_FRAME
+        position, quaternion, linear, angular = ros.conv.odometry_to_arrays(msg)
+        assert_allclose(position, readings[k].odometry_position_m[0], **EXACT)
+        assert_allclose(quaternion, [0.0, 0.0, 0.0, 1.0], atol=1e-15)               # heading 0 along x
+        assert_allclose(linear, [readings[k].odometry_speed_m_s[0], 0.0, 0.0], **EXACT)
+    # At the start odom coincides with map: the odometry starts at the true pose.
+    assert_allclose(odometry[0].pose.pose.position.x, poses[0].pose.position.x, **EXACT)
+    imu = client.received[iface.IMU_TOPIC]
+    assert imu, "no /imu message"
+    for msg in imu:
+        k = round(stamp_s(ros, msg) / dt)
+        assert msg.header.frame_id == iface.BASE_FRAME
+        assert msg.orientation_covariance[0] == -1.0 and msg.angular_velocity_covariance[0] == -1.0
+        assert_allclose(ros.conv.imu_to_acceleration(msg), readings[k].acceleration_m_s2[0], **EXACT)
+    clock = [ros.conv.seconds_from_stamp(m.clock) for m in client.received[iface.CLOCK_TOPIC]]
+    assert len(clock) >= 2 and np.all(np.diff(clock) > 0), "/clock did not advance"
+    assert clock[-1] == pytest.approx(stamps[-1], abs=1e-9)
+
+    # Refused commands: counted, reported as ERROR, never applied (in lockstep the node would step on them).
+    assert client.call(iface.SIM_PAUSE_SERVICE, data=False).success
+    status = _wait_status(client, process, paused="false", after=len(client.statuses))
+    client.spin_for(0.3)
+    steps_before = len(joints)
+    n_status = len(client.statuses)
+    client.send([math.nan, 0.1, 0.1, 0.1, 0.1, 0.1])
+    client.spin_for(0.2)
+    client.send([0.1] * 5)
+    status = _wait_status(client, process, ros.DiagnosticStatus.ERROR, after=n_status, invalid_commands="2")
+    assert "invalid torque command" in status.message
+    status = _wait_status(client, process, ros.DiagnosticStatus.OK, after=len(client.statuses),
+                          invalid_commands="2")
+    assert len(joints) == steps_before, "an invalid command was applied"
+    assert "refused torque command" in process.log()
+    client.send(TORQUES_NM)
+    assert client.spin_until(lambda: len(joints) == steps_before + 1, REPLY_TIMEOUT_S, process)
+
+    # Reset: the trial restarts at rest, trial time 0; /clock keeps increasing by one period.
+    last_stamp = stamp_s(ros, joints[-1])
+    n_status = len(client.statuses)
+    reply = client.call(iface.SIM_RESET_SERVICE)
+    assert reply.success, reply.message
+    assert client.spin_until(lambda: len(joints) == steps_before + 2, REPLY_TIMEOUT_S, process)
+    assert stamp_s(ros, joints[-1]) == pytest.approx(last_stamp + dt, abs=1e-9)
+    assert_allclose(joints[-1].position[:6], 0.0, atol=0.0)
+    assert_allclose(joints[-1].velocity[:6], readings[0].wheel_speeds_rad_s[0], **EXACT)
+    assert_allclose(client.received[iface.GROUND_TRUTH_POSE_TOPIC][-1].pose.position.x,
+                    readings[0].body_position_m[0, 0], **EXACT)
+    status = _wait_status(client, process, after=n_status, resets="1", steps="0", time_s="0.0")
+    assert float(_values(status)["clock_s"]) == pytest.approx(last_stamp + dt, abs=1e-9)
+
+    _stop(process, signal.SIGINT)
+    log = process.log()
+    for words in ("simulating scenario 'flat'", "lockstep", "mu_s 0.600", "trial restarted"):
+        assert words in log, f"{words!r} not in the log:\n{log}"
+
+
+def test_real_time_watchdog_parameters_and_sigterm(ros, client, start_sim):
+    iface = ros.iface
+    from rover_model.motor import FSRL_MOTORS
+
+    rate_hz, timeout_s = 50.0, 0.1
+    dt = 1.0 / rate_hz
+    process = start_sim("-p", "scenario:=flat", "-p", f"control_rate_hz:={rate_hz}", "-p", f"tach_rate_hz:={rate_hz}",
+                        "-p", "tach_noise_sd_rad_s:=0.0", "-p", "tach_resolution_rad_s:=0.0")
+    client.wait_connected(process)
+    _wait_status(client, process, ros.DiagnosticStatus.WARN, watchdog="no_command", mode="real_time")
+
+    # The test answers each sample: the watchdog is OK and the motors drive.
+    client.answering = True
+    _wait_status(client, process, ros.DiagnosticStatus.OK, after=len(client.statuses), watchdog="ok")
+    joints = client.received[iface.JOINT_STATES_TOPIC]
+    assert client.spin_until(lambda: len(joints) >= 60, REPLY_TIMEOUT_S, process)
+    client.answering = False
+    last_answered_s = client.answered_stamps[-1]
+
+    # It stops answering: after command_timeout_s of simulated time the watchdog holds zero torques.
+    status = _wait_status(client, process, ros.DiagnosticStatus.WARN, after=len(client.statuses),
+                          watchdog="stale")
+    assert float(_values(status)["command_age_s"]) > timeout_s
+    assert "commands stale" in status.message
+
+    # With exact tachometers (no noise, no quantisation, sampled every period), a sample's effort is the output
+    # torque over the period that started at the previous sample: motor torque minus the drive train's friction
+    # at the previous sample's wheel speed.  Zero motor torque leaves the friction alone.
+    visc = np.array([m.viscous_friction_nm_s_per_rad for m in FSRL_MOTORS])
+    coulomb = np.array([m.coulomb_friction_nm for m in FSRL_MOTORS])
+
+    def motor_torques(earlier, later):
+        speed = np.array(earlier.velocity[:6])
+        friction = visc * speed + np.where(np.abs(speed) > 1e-6, coulomb * np.sign(speed), 0.0)
+        return np.array(later.effort[:6]) + friction
+
+    def pairs(t_min_s, t_max_s=math.inf):
+        return [(a, b) for a, b in zip(joints, joints[1:])
+                if t_min_s < stamp_s(ros, b) < t_max_s and abs(stamp_s(ros, b) - stamp_s(ros, a) - dt) < 1e-9]
+
+    # The last command reached the node within a few periods of the sample it answered.
+    stale_from_s = last_answered_s + timeout_s + 5 * dt
+    assert client.spin_until(lambda: len(pairs(stale_from_s)) >= 10, REPLY_TIMEOUT_S, process)
+    for a, b in pairs(stale_from_s):
+        assert_allclose(motor_torques(a, b), 0.0, atol=1e-12, err_msg=f"sample at {stamp_s(ros, b)} s")
+    driving = pairs(last_answered_s - 0.4, last_answered_s)
+    assert driving
+    # While driving, every motor adds torque (none at or above the rated speed, where the supply's envelope is 0).
+    added = np.array([motor_torques(a, b) for a, b in driving])
+    assert np.all(added >= -1e-12) and np.all(added.max(axis=0) > 0.05), added
+    assert "watchdog: no valid command" in process.log()
+    assert float(_values(status)["real_time_factor"]) > 0.0
+
+    # Parameters: invalid values are refused with a reason and change nothing.
+    for name, value, words in [("real_time_factor", 0.0, ["real_time_factor"]),
+                               ("scenario", "moon", ["moon", "flat", "step_then_slope"]),
+                               ("mu_static", 0.3, ["mu_dynamic", "mu_static"]),
+                               ("on_finish", "explode", ["hold", "reset"]),
+                               ("start_paused", True, ["read-only"])]:
+        result = client.set_parameter(name, value)
+        assert not result.successful, f"{name}={value!r} was accepted"
+        assert all(w in result.reason for w in words), f"{name}={value!r}: reason {result.reason!r}"
+    assert client.get_parameters("real_time_factor", "scenario", "mu_static", "on_finish", "start_paused") == [
+        1.0, "flat", 0.0, "hold", False]
+    # A model parameter restarts the trial on the new model; a pacing parameter applies at once.
+    n_status = len(client.statuses)
+    assert client.set_parameter("mu_static", 0.7).successful
+    status = _wait_status(client, process, after=n_status, resets="1", mu_static="0.7")
+    assert _values(status)["mu_dynamic"] == "0.5"
+    assert client.set_parameter("real_time_factor", 2.0).successful
+    assert client.get_parameters("real_time_factor") == [2.0]
+
+    _stop(process, signal.SIGTERM)
+
+
+def test_invalid_start_value_stops_with_reason(start_sim):
+    process = start_sim("-p", "scenario:=moon")
+    try:
+        code = process.wait(timeout=START_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the node kept running with scenario:=moon")
+    assert code == 1
+    log = process.log()
+    assert "scenario must be one of" in log and "moon" in log, log
+    assert "Traceback" not in log, log
+
+
+def test_config_file_lists_every_parameter_at_its_default(ros, repo_root):
+    config = yaml.safe_load((repo_root / PACKAGE / "config" / "sim.yaml").read_text())
+    values = config[NODE]["ros__parameters"]
+    defaults = dict(ros.sim.PARAMETER_DEFAULTS)
+    assert values == defaults
+    assert all(type(values[k]) is type(v) for k, v in defaults.items())
+    for spec in ros.sim.PARAMETERS:
+        descriptor = spec.descriptor()
+        assert descriptor.description
+        if isinstance(spec.default, float) and spec.range is not None:
+            (r,) = descriptor.floating_point_range
+            assert r.from_value <= spec.default <= r.to_value
+
+
+def test_watchdog_and_pacing_logic(ros):
+    watchdog = ros.sim.CommandWatchdog(0.1)
+    assert watchdog.state(0.0) == "no_command" and watchdog.age_s(0.0) == math.inf
+    assert_allclose(watchdog.torques_nm(0.0), np.zeros(6), atol=0.0)
+    watchdog.accept(np.array(TORQUES_NM), 1.0)
+    dt = 0.01
+    for k in range(12):   # stamps are sums of periods: 1.0 + k dt
+        now = 1.0 + k * dt
+        expected = "ok" if k <= 10 else "stale"
+        assert watchdog.state(now) == expected, k
+        assert_allclose(watchdog.torques_nm(now), TORQUES_NM if expected == "ok" else np.zeros(6), atol=0.0)
+    watchdog.accept(np.zeros(6), 2.0)
+    watchdog.expire()
+    assert watchdog.state(2.0) == "stale" and watchdog.expired
+    watchdog.reset()
+    assert watchdog.state(2.0) == "no_command"
+
+    meter = ros.sim.PacingMeter()
+    meter.start(0.0, 0.01)
+    assert [meter.tick(t) for t in (0.0101, 0.0202, 0.0551, 0.0601)] == [0, 0, 2, 0]
+    assert meter.missed_periods == 2 and meter.late_steps == 1
+
+
+def test_outcome_is_held_or_restarts_the_trial(ros, client, start_sim):
+    iface = ros.iface
+    # No commands: the rover stays at rest and stalls after the task's stall_time_s (8 s) of simulated time.
+    process = start_sim("-p", "scenario:=flat", "-p", "control_rate_hz:=10.0", "-p", "real_time_factor:=20.0")
+    client.wait_connected(process)
+    status = _wait_status(client, process, ros.DiagnosticStatus.OK, outcome="STALLED")
+    assert float(_values(status)["time_s"]) == pytest.approx(8.0, abs=1e-9)
+    assert float(_values(status)["distance_m"]) == 0.0
+    assert "trial ended STALLED" in status.message
+    # on_finish=hold: no more steps, no more samples.
+    joints = client.received[iface.JOINT_STATES_TOPIC]
+    client.spin_for(0.3)
+    held = len(joints)
+    client.spin_for(0.5)
+    assert len(joints) == held
+    status = _wait_status(client, process, after=len(client.statuses), outcome="STALLED")
+    assert _values(status)["steps"] == "80" and _values(status)["resets"] == "0"
+    assert "trial ended: STALLED at 8.00 s" in process.log()
+
+    # on_finish=reset (set at run time): the held trial restarts at once, and again when it stalls again.
+    assert client.set_parameter("on_finish", "reset").successful
+    _wait_status(client, process, after=len(client.statuses), resets="2")
+    assert len(joints) > held
+    _stop(process, signal.SIGINT)

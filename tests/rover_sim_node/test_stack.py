@@ -1,0 +1,229 @@
+"""The whole node suite as real processes: the stack's closed loop, the graph, a controller switch, the watchdog.
+
+Every node is the colcon-installed executable, found through the ament index as ``ros2 run`` finds it
+(``. ros_ws/install/setup.bash``, then ``<prefix>/lib/<package>/<executable>``). The test talks to the graph
+through an rclpy node of its own context using standard message and service types only. Every wait is bounded.
+"""
+
+import json
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+START_TIMEOUT_S = 30.0
+REPLY_TIMEOUT_S = 10.0
+
+
+def _launcher(ros_ws_install, package, executable):
+    """``bash -c`` script that runs an installed executable as ``ros2 run`` does (pid = the executable's)."""
+    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
+                   f"print(get_package_prefix({package!r}))")
+    return (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
+            f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
+            f'exec "$prefix/lib/{package}/{executable}" "$@"')
+
+
+@pytest.fixture
+def run(ros_env, ros_ws_install, tmp_path):
+    """``run(package, executable, *args) -> Popen`` of an installed executable; all killed at teardown."""
+    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    processes = []
+
+    def start(package, executable, *args):
+        log = tmp_path / f"{executable}{len(processes)}.log"
+        with open(log, "w") as out:
+            p = subprocess.Popen(["bash", "-c", _launcher(ros_ws_install, package, executable), executable,
+                                  *args], env=env, cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT)
+        p.log = lambda: log.read_text(errors="replace")
+        processes.append(p)
+        return p
+
+    yield start
+    for p in processes:
+        if p.poll() is None:
+            p.kill()
+            p.wait(timeout=10)
+
+
+class Client:
+    """Test client: diagnostics, commands, topic graph and parameter services."""
+
+    def __init__(self, domain_id):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import Float64MultiArray
+
+        from rover_msgs_py import interface
+
+        self.rclpy, self.iface = rclpy, interface
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("stack_test_client", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.status = {}
+        self.commands = []
+        self.node.create_subscription(DiagnosticArray, interface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      interface.RELIABLE_QOS)
+        self.node.create_subscription(Float64MultiArray, interface.WHEEL_EFFORT_COMMAND_TOPIC,
+                                      lambda m: self.commands.append((time.monotonic(), list(m.data))),
+                                      interface.COMMAND_QOS)
+
+    def _on_diagnostics(self, msg):
+        for s in msg.status:
+            self.status[s.name] = (s.level, s.message, {kv.key: kv.value for kv in s.values})
+
+    def values(self, suffix):
+        for name, (_, _, values) in self.status.items():
+            if name.endswith(suffix):
+                return values
+        return {}
+
+    def spin_until(self, predicate, timeout_s, process=None):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.05)
+            if predicate():
+                return True
+            if process is not None and process.poll() is not None:
+                return False
+        return False
+
+    def set_parameter(self, node, name, value):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.node.create_client(SetParameters, f"/{node}/set_parameters")
+        assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"/{node}/set_parameters is not offered"
+        request = SetParameters.Request()
+        request.parameters = [Parameter(name, value=value).to_parameter_msg()]
+        future = client.call_async(request)
+        assert self.spin_until(future.done, REPLY_TIMEOUT_S), "no reply from set_parameters"
+        return future.result().results[0]
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def client(ros_env):
+    c = Client(int(ros_env["ROS_DOMAIN_ID"]))
+    yield c
+    c.close()
+
+
+def test_the_stack_climbs_the_default_scenario_in_lockstep(run, tmp_path):
+    from rover_sim_node.stack import DEFAULT_SCENARIO
+    from rover_traction.tasks import make_task
+
+    run_dir = tmp_path / "run"
+    stack = run("rover_sim_node", "stack", "--lockstep", "--run-dir", str(run_dir), "--progress-period-s", "2")
+    try:
+        code = stack.wait(timeout=240)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the stack did not finish in 240 s:\n{stack.log()}")
+    out = stack.log()
+    assert code == 0, out
+    summary = json.loads((run_dir / "summary.json").read_text())
+    task = make_task(DEFAULT_SCENARIO)
+    assert summary["scenario"] == DEFAULT_SCENARIO and summary["controller"] == "fuzzy"
+    assert summary["outcome"] == "REACHED", out
+    assert summary["distance_m"] >= task.goal_distance_m - 1e-6
+    assert 0.0 < summary["min_stability_margin"] < 1.0          # tilted on the slope, never tipping
+    assert summary["energy_j"] > 0.0 and summary["failed_nodes"] == []
+    assert summary["sim_time_s"] < task.time_limit_s
+    # Progress lines and the printed summary; every node logged to its file and stopped cleanly.
+    assert "stack: t =" in out and "REACHED" in out and "min stability margin" in out
+    for name in ("terrain_server", "sim", "traction_controller", "posture_estimator", "force_estimator"):
+        assert (run_dir / f"{name}.log").is_file()
+        assert "Traceback" not in (run_dir / f"{name}.log").read_text(), name
+
+
+def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
+    """Real-time stack: every topic of the interface with its type; a switch to PI through SetParameters shows in
+    the controller's diagnostics and changes the commands; an invalid value is refused; Ctrl-C stops it all."""
+    run_dir = tmp_path / "run"
+    stack = run("rover_sim_node", "stack", "--scenario", "flat", "--real-time-factor", "1.0",
+                "--run-dir", str(run_dir), "--progress-period-s", "1")
+    iface = client.iface
+
+    def controller_is(name):
+        return client.values(": traction controller").get("controller") == name
+
+    assert client.spin_until(lambda: controller_is("fuzzy") and len(client.commands) > 20, START_TIMEOUT_S,
+                             stack), stack.log()
+    expected = {spec.name: spec.type_name for spec in iface.TOPICS.values()
+                if spec.name not in (iface.CMD_VEL_TOPIC,)}
+    names_and_types = {}
+
+    def graph_complete():
+        names_and_types.update({n: t for n, t in client.node.get_topic_names_and_types()})
+        return all(name in names_and_types for name in expected)
+
+    assert client.spin_until(graph_complete, START_TIMEOUT_S, stack), (
+        sorted(set(expected) - set(names_and_types)))
+    for name, type_name in expected.items():
+        assert names_and_types[name] == [type_name], name
+    for joint in iface.WHEEL_JOINTS:
+        assert names_and_types[iface.wheel_contact_topic(joint)] == ["geometry_msgs/msg/WrenchStamped"]
+
+    # Refused: nothing changes.
+    result = client.set_parameter("traction_controller", "controller", "bang_bang")
+    assert not result.successful and "fuzzy" in result.reason
+    assert controller_is("fuzzy")
+    # Switch while driving.
+    switched_at = time.monotonic()
+    result = client.set_parameter("traction_controller", "controller", "pi")
+    assert result.successful, result.reason
+    assert client.spin_until(lambda: controller_is("pi"), REPLY_TIMEOUT_S, stack)
+    # Commands keep coming after the switch (the loop is closed with the new controller).
+    n_before = sum(1 for t, _ in client.commands if t > switched_at)
+    assert client.spin_until(lambda: sum(1 for t, _ in client.commands if t > switched_at) > n_before + 50,
+                             REPLY_TIMEOUT_S, stack)
+    # The simulator kept driving: distance grows.
+    d0 = float(client.values(": simulator").get("distance_m", "0"))
+    assert client.spin_until(lambda: float(client.values(": simulator").get("distance_m", "0")) > d0 + 0.005,
+                             REPLY_TIMEOUT_S, stack)
+    # Switching to "off" changes the behaviour visibly: every later command is zero torque.
+    nonzero_before = [c for t, c in client.commands if t > switched_at and any(abs(x) > 1e-9 for x in c)]
+    assert nonzero_before, "PI commanded no torque"
+    off_at = time.monotonic()
+    assert client.set_parameter("traction_controller", "controller", "off").successful
+    assert client.spin_until(lambda: controller_is("off"), REPLY_TIMEOUT_S, stack)
+    settled = time.monotonic()
+    assert client.spin_until(lambda: sum(1 for t, _ in client.commands if t > settled) > 20, REPLY_TIMEOUT_S, stack)
+    later = [c for t, c in client.commands if t > settled]
+    assert all(x == 0.0 for c in later for x in c), later[:3]
+    assert settled > off_at
+    stack.send_signal(signal.SIGINT)
+    code = stack.wait(timeout=60)
+    assert code == 130, stack.log()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["outcome"] == "INTERRUPTED" and summary["distance_m"] > 0.0
+
+
+def test_the_simulator_zeroes_torques_when_the_controller_is_killed(run, client):
+    sim = run("rover_sim_node", "sim", "--ros-args", "-p", "scenario:=flat", "-p", "command_timeout_s:=0.2")
+    controller = run("rover_traction", "traction_controller", "--ros-args", "-p", "use_sim_time:=true")
+
+    def watchdog():
+        return client.values(": simulator").get("watchdog")
+
+    assert client.spin_until(lambda: watchdog() == "ok", START_TIMEOUT_S, sim), sim.log() + controller.log()
+    controller.send_signal(signal.SIGKILL)
+    controller.wait(timeout=10)
+    assert client.spin_until(lambda: watchdog() == "stale", 5.0, sim), sim.log()
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    level, message, values = next(v for k, v in client.status.items() if k.endswith(": simulator"))
+    assert level == DiagnosticStatus.WARN, (level, message)
+    assert sim.poll() is None
