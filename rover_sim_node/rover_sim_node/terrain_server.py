@@ -355,6 +355,11 @@ def main(args: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A signal shuts the context down asynchronously; an executor building its wait set at that moment
+        # raises RCLError (a RuntimeError) instead of ExternalShutdownException. Only then is it a clean exit.
+        if rclpy.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
