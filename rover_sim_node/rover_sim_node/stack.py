@@ -157,6 +157,9 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> 
            "randomise": bool(options.randomise), "seed": int(options.seed)}
     estimators = {**sim_time, "geometry": options.geometry, "contact_model": options.contact_model,
                   "rate_hz": float(options.estimator_rate_hz)}
+    task = _task(options)
+    # The force estimator's slip ratios are against the scenario's own friction.
+    forces = {**estimators, "mu_static": float(task.mu_static), "mu_dynamic": float(task.mu_dynamic)}
     return [
         NodeLaunch("terrain_server", "rover_sim_node", "terrain_server", "rover_sim_node.terrain_server",
                    {"terrain": str(terrain_file)}, "terrain_server.yaml"),
@@ -168,17 +171,20 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> 
         NodeLaunch("posture_estimator", "rover_sim_node", "posture_estimator", "rover_sim_node.posture_estimator",
                    estimators, "posture_estimator.yaml"),
         NodeLaunch("force_estimator", "rover_sim_node", "force_estimator", "rover_sim_node.force_estimator",
-                   estimators, "force_estimator.yaml"),
+                   forces, "force_estimator.yaml"),
     ]
+
+
+def _task(options: StackOptions):
+    from rover_model.geometry import preset
+    from rover_traction.tasks import make_task
+
+    return make_task(options.scenario, geometry=preset(options.geometry))
 
 
 def write_terrain(options: StackOptions, folder: Path) -> Path:
     """Write the scenario's terrain to ``folder/terrain.npz`` and return the path."""
-    from rover_model.geometry import preset
-    from rover_traction.tasks import make_task
-
-    task = make_task(options.scenario, geometry=preset(options.geometry))
-    return task.terrain.save(folder / "terrain.npz")
+    return _task(options).terrain.save(folder / "terrain.npz")
 
 
 def _parameter_text(value: Any) -> str:
@@ -364,11 +370,8 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     """
     import rclpy
 
-    from rover_model.geometry import preset
-    from rover_traction.tasks import make_task
-
     run_dir.mkdir(parents=True, exist_ok=True)
-    task = make_task(options.scenario, geometry=preset(options.geometry))
+    task = _task(options)
     time_limit = options.time_limit_s or task.time_limit_s
     terrain_file = write_terrain(options, run_dir)
     nodes = stack_nodes(options, terrain_file)
