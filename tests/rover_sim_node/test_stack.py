@@ -175,6 +175,31 @@ def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
         assert names_and_types[name] == [type_name], name
     for joint in iface.WHEEL_JOINTS:
         assert names_and_types[iface.wheel_contact_topic(joint)] == ["geometry_msgs/msg/WrenchStamped"]
+    # Every publisher offers the interface's QoS (reliability and durability), and /diagnostics has one per node.
+    for spec in iface.TOPICS.values():
+        if spec.name == iface.CMD_VEL_TOPIC:
+            continue
+        publishers = [i for i in client.node.get_publishers_info_by_topic(spec.name)
+                      if i.node_name != "stack_test_client"]
+        assert publishers, spec.name
+        for info in publishers:
+            assert info.qos_profile.reliability == spec.qos.reliability, (spec.name, info.node_name)
+            assert info.qos_profile.durability == spec.qos.durability, (spec.name, info.node_name)
+    diagnostics_nodes = {i.node_name for i in client.node.get_publishers_info_by_topic(iface.DIAGNOSTICS_TOPIC)}
+    assert {"terrain_server", "sim", "traction_controller", "posture_estimator", "force_estimator"} <= diagnostics_nodes
+    # Rates at 1x real time: one sample and one command per 10 ms control period; estimates at most 10 Hz.
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+
+    samples, postures = [], []
+    client.node.create_subscription(JointState, iface.JOINT_STATES_TOPIC, lambda m: samples.append(time.monotonic()),
+                                    iface.RELIABLE_QOS)
+    client.node.create_subscription(PoseStamped, iface.POSTURE_TOPIC, lambda m: postures.append(time.monotonic()),
+                                    iface.RELIABLE_QOS)
+    client.spin_until(lambda: False, 3.0, stack)
+    rate = (len(samples) - 1) / (samples[-1] - samples[0])
+    assert 70.0 < rate < 110.0, rate
+    assert 3 <= len(postures) <= 3.0 * 10 + 3
 
     # Refused: nothing changes.
     result = client.set_parameter("traction_controller", "controller", "bang_bang")
