@@ -1,0 +1,767 @@
+"""``force_estimator``: wheel-ground forces, slip and torque ratios, stability and power of the rover.
+
+From the terrain (``/terrain``), the estimated body pose (``/posture``) and the measured wheel torques
+(``/joint_states`` efforts), the node computes with :mod:`rover_model` what thesis 3.5 and 4.2 evaluate for each
+pose: every wheel's normal, traction and lateral force, its slip ratio and torque saturation ratio, the stability
+margin and the electrical power of the six motors, with the energy spent so far.  It publishes them as standard
+messages, draws the rover on ``/rover/markers`` (the graphical view of thesis 3.6) and reports one diagnostic
+status per wheel and one for the rover.
+
+Posture
+-------
+A ``PoseStamped`` carries the body pose only (position of the body centre, the midpoint of the rocker-body pivots,
+and orientation), not the suspension angles and contacts, so the node solves the full posture again with
+:func:`rover_model.kinematics.solve_posture` on the terrain it received, with the posture estimator's geometry
+and contact model (parameters ``geometry``, ``contact_model``).  ``solve_posture`` is posed at the right middle
+wheel's centre; the node takes the heading from the quaternion (:func:`rover_model.attitude.yaw_roll_pitch_rad`)
+and finds the wheel position whose posture puts the body centre at the pose's (x, y) with the estimator's own
+:func:`rover_sim_node.posture_estimator.solve_posture_at_body`, started, as the estimator starts it, from the
+previous solution's wheel-to-body offset.  The posture is deterministic for a pose, a terrain and a contact model
+except where a wheel climbs a step and several postures share one body position: there both nodes follow the
+branch continuous with their previous pose.  The posture is solved again only when the terrain, the pose or the
+contact model changes.
+
+Forces
+------
+:func:`estimate_forces`: the quasi-static response of the rover to the measured torques
+(:func:`rover_model.statics.planar_response`, thesis 4.2 on both sides, static friction ``mu_static`` and dynamic
+``mu_dynamic``) gives the normal forces N_i, the traction forces T_i and each wheel's state (stick, slip forward,
+slip backward, lifted); the lateral forces are those of the transverse compliance model of 3.2.3 (the ``SideLoads``
+of that response; the model spreads them over all six wheels, whatever their state). Slip ratio ``|T_i| / (mu_static
+N_i)`` (3-48: the share of the static friction the wheel uses; a slipping wheel carries ``mu_dynamic N_i``, so its
+state, not its ratio, tells that it slips); torque saturation ratio ``|tau_i| / tau_sat`` (3-47, ``tau_sat`` =
+``geometry.max_wheel_torque_nm``). The stability margin is the force-angle margin with top-heaviness of 3-46 (1 on
+flat ground, 0 at tip-over). The power is the winding power of the lab rover's six motors
+(:data:`rover_model.motor.FSRL_MOTORS`) for the measured torques (3-38 to 3-41); the energy integrates it over the
+joint states' stamps, each sample held until the next one; gaps longer than ``input_timeout_s`` and stamps that go
+backwards are not integrated.
+
+Topics
+------
+Subscribed: ``/terrain`` (``TERRAIN_QOS``), ``/posture`` (``PoseStamped`` in ``map``, ``RELIABLE_QOS``),
+``/joint_states`` (wheel efforts = measured output torques, N m; wheel velocities, rad/s).  Published, at most
+``rate_hz`` times a second and only when an input, a parameter or the fault state changed:
+``/wheel_contacts/<wheel joint>`` (six ``WrenchStamped`` in the wheel's contact frame: ``force.z`` normal N,
+``force.x`` traction N, ``force.y`` lateral N, ``torque.y`` drive torque N m), ``/wheel_slip`` (six slip ratios,
+wheel order) and ``/rover/markers`` (:mod:`rover_msgs_py.markers`; the terrain mesh when the terrain changes and
+every :data:`TERRAIN_MARKER_PERIOD_S` seconds, for displays that join later); stamped with the joint state's
+stamp.  Every ``diagnostics_period_s``: ``/diagnostics`` with one status per wheel, ``"<node>: <wheel joint>"``
+(keys ``normal_force_n``, ``traction_force_n``, ``slip_ratio``, ``torque_saturation_ratio``, then
+``lateral_force_n``, ``drive_torque_nm``, ``wheel_velocity_rad_s``, ``state``), and ``"<node>: rover"`` (keys
+``stability_margin``, ``power_w``, ``energy_j``, then ``support_margin``, ``consistent``,
+``orientation_error_rad``, ``net_force_x_n``, ``contact_model``, ``terrain``).
+
+Levels: a wheel is ERROR when it slips (state slip forward/backward, or slip ratio >= 1) or has lost contact
+(state lifted, or N <= 0), else WARN from slip ratio ``SLIP_WARN_RATIO`` (0.8) or torque ratio
+``TORQUE_WARN_RATIO`` (0.9) on, else OK.  The rover is ERROR at a stability margin <= ``stability_error_margin``,
+WARN at <= ``stability_warn_margin``, when no consistent contact state exists (the bogie cannot hold by itself,
+4.3.3) or when the pose's orientation differs from the solved posture's by more than
+:data:`ORIENTATION_WARN_RAD`; OK otherwise.
+
+Faults: no terrain, a malformed message, a pose off the map or without a posture, joint states without the six
+wheels or with non-finite values, an input older than ``input_timeout_s``.  Each is logged (again every
+:data:`LOG_THROTTLE_S` while it lasts) and makes every status ERROR with the reason (the wheel keys and the rover's
+``stability_margin`` and ``power_w`` then read ``nan``, unknown; ``energy_j`` keeps its total); the node publishes zero wrenches
+and zero slip ratios once, stamped with its clock, deletes the rover markers, and keeps running.
+
+Parameters
+----------
+``geometry`` (string, read-only, default ``fsrl``): a preset (``fsrl``, ``lsr1``) or a geometry parameter file
+(``.yaml``, as ``rover_model/config/geometry_lsr1.yaml``), the posture estimator's.
+``contact_model`` (``exact`` or ``plane``, the posture estimator's), ``mu_static``, ``mu_dynamic``
+(``0 <= mu_dynamic <= mu_static``), ``rate_hz``, ``force_arrow_scale_m_per_n``, ``terrain_marker_max_points``,
+``input_timeout_s``, ``stability_warn_margin``, ``stability_error_margin`` (<= the warn margin),
+``diagnostics_period_s``: ranges in :data:`PARAMETER_RANGES`, all settable at run time.  An invalid value is
+refused with a reason; at start-up it stops the node with the reason (exit status 1).
+
+Run with ``ros2 run rover_sim_node force_estimator`` (or the colcon-installed executable), e.g.
+``force_estimator --ros-args --params-file share/rover_sim_node/config/force_estimator.yaml``.  Unless
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set, discovery is kept to this
+machine (``LOCALHOST``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rover_model.attitude import rotation_from_quaternion, yaw_roll_pitch_rad
+from rover_model.errors import OffMapError, RoverModelError, StaticsError
+from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_model.kinematics import Posture
+from rover_model.motor import FSRL_MOTORS, power_for_output_torques_w
+from rover_model.planar import WheelState
+from rover_model.stability import EARTH_GRAVITY_M_S2, stability_margin
+from rover_model.statics import planar_response
+from rover_model.terrain import Terrain
+from rover_msgs_py import markers
+from rover_msgs_py.conversions import (contact_wrench, diagnostic_array, diagnostic_status, joint_state_to_wheels,
+                                       pointcloud_to_terrain, pose_stamped_to_arrays, seconds_from_stamp,
+                                       slip_to_message)
+from rover_msgs_py.errors import MessageError
+from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MAP_FRAME, MARKERS_TOPIC, N_WHEELS,
+                                     POSTURE_TOPIC, SLIP_WARN_RATIO, TERRAIN_TOPIC, TOPICS,
+                                     TORQUE_WARN_RATIO, WHEEL_CONTACT_TOPICS, WHEEL_DIAGNOSTIC_KEYS,
+                                     WHEEL_JOINTS, WHEEL_SLIP_TOPIC)
+from rover_sim_node.posture_estimator import CONTACT_MODELS, solve_posture_at_body
+
+__all__ = ["CONTACT_MODELS", "SLIP_RATIO_CAP", "TERRAIN_MARKER_PERIOD_S", "ORIENTATION_WARN_RAD", "LOG_THROTTLE_S",
+           "PARAMETER_RANGES", "ForceEstimate", "EnergyMeter", "load_geometry", "estimate_forces", "wheel_level",
+           "rover_level", "ForceEstimator", "main"]
+
+#: Slip ratio reported for a wheel asked to carry traction at no load (the ratio is unbounded there).
+SLIP_RATIO_CAP = 1e3
+#: The terrain mesh is sent again this often, s, for displays that subscribe later.
+TERRAIN_MARKER_PERIOD_S = 5.0
+#: The rover status is WARN when the pose's orientation and the solved posture's differ by more than this, rad.
+ORIENTATION_WARN_RAD = 0.05
+#: A lasting fault is logged again this often, s.
+LOG_THROTTLE_S = 5.0
+#: Inclusive ranges of the numeric parameters: name -> (low, high, unit).
+PARAMETER_RANGES = {
+    "mu_static": (0.01, 2.0, "1"),
+    "mu_dynamic": (0.0, 2.0, "1"),
+    "rate_hz": (0.1, 100.0, "Hz"),
+    "force_arrow_scale_m_per_n": (1e-5, 1.0, "m/N"),
+    "terrain_marker_max_points": (markers.POINTS_PER_CELL, 2_000_000, "points"),
+    "input_timeout_s": (0.01, 3600.0, "s"),
+    "stability_warn_margin": (0.0, 1.0, "1"),
+    "stability_error_margin": (0.0, 1.0, "1"),
+    "diagnostics_period_s": (0.05, 60.0, "s"),
+}
+
+_DEFAULTS = {
+    "geometry": "fsrl",
+    "contact_model": "exact",
+    "mu_static": 0.6,
+    "mu_dynamic": 0.5,
+    "rate_hz": 20.0,
+    "force_arrow_scale_m_per_n": markers.DEFAULT_FORCE_ARROW_SCALE_M_PER_N,
+    "terrain_marker_max_points": markers.DEFAULT_TERRAIN_MAX_POINTS,
+    "input_timeout_s": 1.0,
+    "stability_warn_margin": 0.3,
+    "stability_error_margin": 0.1,
+    "diagnostics_period_s": 1.0,
+}
+_DESCRIPTIONS = {
+    "geometry": "rover geometry, the posture estimator's: a preset (" + ", ".join(sorted(PRESETS)) + ") or a "
+                "geometry parameter file (.yaml, RoverGeometry.save_yaml)",
+    "contact_model": "contact model of the posture solution (exact or plane), the posture estimator's",
+    "mu_static": "static friction coefficient under every wheel (slip ratio denominator, stick limit)",
+    "mu_dynamic": "dynamic friction coefficient: a slipping wheel carries mu_dynamic N (<= mu_static)",
+    "rate_hz": "largest rate of the wrench, slip and marker outputs",
+    "force_arrow_scale_m_per_n": "length of the force arrows per newton",
+    "terrain_marker_max_points": "point budget of the terrain mesh marker (6 points per drawn cell)",
+    "input_timeout_s": "a pose or joint state older than this is stale (ERROR, zero outputs)",
+    "stability_warn_margin": "rover status WARN at a stability margin (3-46) at or below this",
+    "stability_error_margin": "rover status ERROR at a stability margin (3-46) at or below this",
+    "diagnostics_period_s": "period of the /diagnostics statuses",
+}
+_WAITING = {topic: f"no {what} received on {topic}" for topic, what in (
+    (TERRAIN_TOPIC, "terrain"), (POSTURE_TOPIC, "pose"), (JOINT_STATES_TOPIC, "joint state"))}
+_STATE_NAMES = {WheelState.STICK: "stick", WheelState.SLIP_FORWARD: "slip_forward",
+                WheelState.SLIP_BACKWARD: "slip_backward", WheelState.LIFTED: "lifted"}
+
+
+# ------------------------------------------------------------------------------------------------ pure functions
+def load_geometry(source: str) -> RoverGeometry:
+    """The geometry a ``geometry`` parameter names: a preset, else a geometry parameter file (``.yaml``).
+
+    Raises
+    ------
+    RoverModelError
+        If ``source`` is neither a preset nor a readable geometry file that describes a rover.
+    """
+    if not isinstance(source, str) or not source.strip():
+        raise RoverModelError(f"geometry must be a preset ({', '.join(sorted(PRESETS))}) or a .yaml geometry "
+                              f"file; got {source!r}.")
+    if source in PRESETS:
+        return preset(source)
+    path = Path(source).expanduser()
+    if path.suffix not in (".yaml", ".yml") or not path.is_file():
+        raise RoverModelError(f"geometry {source!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor an "
+                              "existing .yaml geometry parameter file.")
+    return RoverGeometry.load_yaml(path)
+
+
+@dataclass(frozen=True)
+class ForceEstimate:
+    """Forces, ratios, stability and power of the rover for measured wheel torques (arrays in wheel order).
+
+    Attributes
+    ----------
+    normal_forces_n, traction_forces_n, lateral_forces_n : ndarray (6,)
+        N_i, T_i (forward positive) and the lateral force (along y'', left positive), N.
+    drive_torques_nm : ndarray (6,)
+        The measured wheel torques, N m.
+    wheel_states : ndarray of int (6,)
+        :class:`rover_model.planar.WheelState` values.
+    slip_ratios : ndarray (6,)
+        ``|T_i| / (mu_static N_i)`` (3-48); 0 for an unloaded wheel without traction, :data:`SLIP_RATIO_CAP` for
+        one with traction.
+    torque_ratios : ndarray (6,)
+        ``|tau_i| / tau_sat`` (3-47).
+    consistent : bool
+        Both sides found a consistent contact state (else the least-violation answer is reported).
+    net_force_x_n : float
+        Net force along x'' on the rover; positive accelerates it forward, N.
+    stability_margin : float
+        Force-angle margin with top-heaviness (3-46).
+    support_margin : float
+        Support polygon margin (3-43).
+    motor_power_w : ndarray (6,)
+        Winding power of each motor, W.
+    power_w : float
+        Their sum, W.
+    """
+
+    normal_forces_n: np.ndarray
+    traction_forces_n: np.ndarray
+    lateral_forces_n: np.ndarray
+    drive_torques_nm: np.ndarray
+    wheel_states: np.ndarray
+    slip_ratios: np.ndarray
+    torque_ratios: np.ndarray
+    consistent: bool
+    net_force_x_n: float
+    stability_margin: float
+    support_margin: float
+    motor_power_w: np.ndarray
+    power_w: float
+
+
+def estimate_forces(geometry: RoverGeometry, posture: Posture, torques_nm, *, mu_static: float,
+                    mu_dynamic: float, margins=None, motors=FSRL_MOTORS) -> ForceEstimate:
+    """Quasi-static forces and the thesis's evaluation measures for measured wheel torques (module docstring).
+
+    Parameters
+    ----------
+    geometry : rover_model.geometry.RoverGeometry
+    posture : rover_model.kinematics.Posture
+    torques_nm : array_like, shape (6,)
+        Measured wheel output torques, N m, wheel order (positive drives forward).
+    mu_static, mu_dynamic : float
+        Friction coefficients, ``0 <= mu_dynamic <= mu_static``, ``mu_static > 0``.
+    margins : rover_model.stability.StabilityMargins, optional
+        ``stability_margin(posture, geometry)`` if already computed (it depends on the posture only).
+    motors : sequence of 6 rover_model.motor.MotorParams
+        Wheel motors for the power (the lab rover's by default).
+
+    Returns
+    -------
+    ForceEstimate
+
+    Raises
+    ------
+    rover_model.errors.StaticsError
+        For invalid torques or friction, or non-finite forces (a singular configuration).
+    """
+    tau = np.asarray(torques_nm, dtype=np.float64)
+    response = planar_response(geometry, posture, tau, mu_static=mu_static, mu_dynamic=mu_dynamic)
+    normal = np.asarray(response.normal_forces_n, dtype=np.float64)
+    traction = np.asarray(response.traction_forces_n, dtype=np.float64)
+    lateral = np.asarray(response.loads.lateral_forces_n, dtype=np.float64)[0]
+    if not (np.all(np.isfinite(normal)) and np.all(np.isfinite(traction)) and np.all(np.isfinite(lateral))):
+        raise StaticsError("the quasi-static response has non-finite forces (a singular configuration of the "
+                           "rocker-bogie, B-8/B-9); no estimate at this posture")
+    tiny = 1e-9 * geometry.total_mass_kg * EARTH_GRAVITY_M_S2
+    loaded = normal > tiny
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slip = np.where(loaded, np.abs(traction) / (mu_static * normal),
+                        np.where(np.abs(traction) <= tiny, 0.0, SLIP_RATIO_CAP))
+    slip = np.minimum(slip, SLIP_RATIO_CAP)
+    if margins is None:
+        margins = stability_margin(posture, geometry)
+    motor_power = np.asarray(power_for_output_torques_w(motors, tau), dtype=np.float64)
+    return ForceEstimate(
+        normal_forces_n=normal, traction_forces_n=traction, lateral_forces_n=lateral, drive_torques_nm=tau.copy(),
+        wheel_states=np.asarray(response.wheel_states, dtype=int), slip_ratios=slip,
+        torque_ratios=np.abs(tau) / geometry.max_wheel_torque_nm, consistent=bool(response.consistent),
+        net_force_x_n=float(response.net_force_x_n), stability_margin=float(margins.force_angle_margin),
+        support_margin=float(margins.support_margin), motor_power_w=motor_power, power_w=float(motor_power.sum()))
+
+
+def wheel_level(estimate: ForceEstimate, wheel: int) -> tuple[bytes, str]:
+    """Diagnostic level and summary of one wheel (rules in the module docstring).
+
+    Returns
+    -------
+    level : bytes
+        ``DiagnosticStatus.OK``, ``WARN`` or ``ERROR``.
+    message : str
+    """
+    state = WheelState(int(estimate.wheel_states[wheel]))
+    slip = float(estimate.slip_ratios[wheel])
+    torque = float(estimate.torque_ratios[wheel])
+    errors, warnings = [], []
+    if state in (WheelState.SLIP_FORWARD, WheelState.SLIP_BACKWARD):
+        errors.append("slipping " + ("forward" if state == WheelState.SLIP_FORWARD else "backward"))
+    elif slip >= 1.0:
+        errors.append(f"at the slip limit (slip ratio {slip:.3g})")
+    if state == WheelState.LIFTED or estimate.normal_forces_n[wheel] <= 0.0:
+        errors.append("lost contact")
+    if not errors and slip >= SLIP_WARN_RATIO:
+        warnings.append(f"slip ratio {slip:.3g} >= {SLIP_WARN_RATIO}")
+    if torque >= TORQUE_WARN_RATIO:
+        warnings.append(f"torque at {torque:.3g} of saturation (>= {TORQUE_WARN_RATIO})")
+    if errors:
+        return DiagnosticStatus.ERROR, "; ".join(errors + warnings)
+    if warnings:
+        return DiagnosticStatus.WARN, "; ".join(warnings)
+    return DiagnosticStatus.OK, "holding"
+
+
+def rover_level(estimate: ForceEstimate, *, warn_margin: float, error_margin: float,
+                orientation_error_rad: float = 0.0) -> tuple[bytes, str]:
+    """Diagnostic level and summary of the rover (rules in the module docstring)."""
+    margin = estimate.stability_margin
+    errors, warnings = [], []
+    if not margin > error_margin:  # NaN (no support polygon) counts as unstable
+        errors.append(f"stability margin {margin:.3g} <= {error_margin:g}")
+    elif margin <= warn_margin:
+        warnings.append(f"stability margin {margin:.3g} <= {warn_margin:g}")
+    if not estimate.consistent:
+        warnings.append("no consistent contact state (the least-violation one is reported)")
+    if orientation_error_rad > ORIENTATION_WARN_RAD:
+        warnings.append(f"the pose's orientation is {orientation_error_rad:.3g} rad from the solved posture's")
+    if errors:
+        return DiagnosticStatus.ERROR, "; ".join(errors + warnings)
+    if warnings:
+        return DiagnosticStatus.WARN, "; ".join(warnings)
+    return DiagnosticStatus.OK, f"stability margin {margin:.3g}"
+
+
+class EnergyMeter:
+    """Energy of a power signal sampled at message stamps; each sample is held until the next stamp.
+
+    Parameters
+    ----------
+    max_gap_s : float
+        Intervals longer than this (the input was stale) are not integrated, s.
+    """
+
+    def __init__(self, max_gap_s: float = math.inf) -> None:
+        self.max_gap_s = float(max_gap_s)
+        self.energy_j = 0.0
+        self.samples = 0
+        self._last: tuple[float, float] | None = None
+
+    def add(self, time_s: float, power_w: float) -> None:
+        """Add a sample: power ``power_w`` (W) from stamp ``time_s`` (s) on; a stamp that goes back restarts."""
+        if self._last is not None:
+            dt = time_s - self._last[0]
+            if 0.0 < dt <= self.max_gap_s:
+                self.energy_j += self._last[1] * dt
+        self._last = (float(time_s), float(power_w))
+        self.samples += 1
+
+
+# ------------------------------------------------------------------------------------------------------- node
+@dataclass(frozen=True)
+class _Pose:
+    position_m: np.ndarray
+    quaternion_xyzw: np.ndarray
+    received_ns: int
+
+
+@dataclass(frozen=True)
+class _Wheels:
+    velocities_rad_s: np.ndarray
+    efforts_nm: np.ndarray
+    stamp: object
+    received_ns: int
+
+
+def _angle_between(r1: np.ndarray, r2: np.ndarray) -> float:
+    """Rotation angle between two rotation matrices, rad."""
+    c = (float(np.trace(r1.T @ r2)) - 1.0) / 2.0
+    return math.acos(min(1.0, max(-1.0, c)))
+
+
+class ForceEstimator(Node):
+    """Estimates the wheel forces of the rover from its pose and measured torques; diagnostics and markers."""
+
+    def __init__(self, node_name: str = "force_estimator", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._declared = False
+        self._pending_geometry: RoverGeometry | None = None   # loaded by the validation of ``geometry``
+        # Registered before declaring, so that launch-time values are validated too.
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        for name, default in _DEFAULTS.items():
+            self.declare_parameter(name, default, self._descriptor(name))
+        self._declared = True
+        self._p = {name: self.get_parameter(name).value for name in _DEFAULTS}
+        self.geometry = self._pending_geometry
+
+        self._terrain: Terrain | None = None
+        self._terrain_fault = _WAITING[TERRAIN_TOPIC]
+        self._pose: _Pose | None = None
+        self._pose_fault = _WAITING[POSTURE_TOPIC]
+        self._wheels: _Wheels | None = None
+        self._wheels_fault = _WAITING[JOINT_STATES_TOPIC]
+        self._posture: Posture | None = None
+        self._posture_key = None
+        self._posture_fault = ""
+        self._offset_m = None            # wheel-to-body offset of the last posture: the next solution's start
+        self._margins = None
+        self._orientation_error_rad = math.nan
+        self._estimate: ForceEstimate | None = None
+        self._fault = ""
+        self._changed = True           # something to publish
+        self._published_fault: str | None = None
+        self._logged_fault = ""
+        self._logged_at = -math.inf
+        self._terrain_marker = None
+        self._terrain_marker_ns = None
+        self._markers_cleared = False
+        self._energy = EnergyMeter(self._p["input_timeout_s"])
+
+        self._wrench_pubs = [self.create_publisher(TOPICS[t].msg_type, t, TOPICS[t].qos)
+                             for t in WHEEL_CONTACT_TOPICS]
+        self._slip_pub = self.create_publisher(TOPICS[WHEEL_SLIP_TOPIC].msg_type, WHEEL_SLIP_TOPIC,
+                                               TOPICS[WHEEL_SLIP_TOPIC].qos)
+        self._markers_pub = self.create_publisher(TOPICS[MARKERS_TOPIC].msg_type, MARKERS_TOPIC,
+                                                  TOPICS[MARKERS_TOPIC].qos)
+        self._diagnostics_pub = self.create_publisher(TOPICS[DIAGNOSTICS_TOPIC].msg_type, DIAGNOSTICS_TOPIC,
+                                                      TOPICS[DIAGNOSTICS_TOPIC].qos)
+        for topic, callback in ((TERRAIN_TOPIC, self._on_terrain), (POSTURE_TOPIC, self._on_pose),
+                                (JOINT_STATES_TOPIC, self._on_joint_state)):
+            self.create_subscription(TOPICS[topic].msg_type, topic, callback, TOPICS[topic].qos)
+        self._timer = self.create_timer(1.0 / self._p["rate_hz"], self._on_timer)
+        self._diagnostics_timer = self.create_timer(self._p["diagnostics_period_s"], self._publish_diagnostics)
+        self.get_logger().info(
+            f"estimating wheel forces of geometry {self.geometry.name!r} ({self.geometry.total_mass_kg:g} kg), "
+            f"contact model {self._p['contact_model']!r}, mu_static {self._p['mu_static']:g}, mu_dynamic "
+            f"{self._p['mu_dynamic']:g}")
+
+    # ------------------------------------------------------------------------------------------ parameters
+    @staticmethod
+    def _descriptor(name: str) -> ParameterDescriptor:
+        if name == "geometry":
+            return ParameterDescriptor(description=_DESCRIPTIONS[name], read_only=True)
+        if name == "contact_model":
+            return ParameterDescriptor(description=f"{_DESCRIPTIONS[name]}: one of {', '.join(CONTACT_MODELS)}")
+        low, high, unit = PARAMETER_RANGES[name]
+        text = f"{_DESCRIPTIONS[name]}, {unit}, in [{low:g}, {high:g}]"
+        if isinstance(_DEFAULTS[name], int):
+            return ParameterDescriptor(description=text, integer_range=[
+                IntegerRange(from_value=int(low), to_value=int(high), step=1)])
+        return ParameterDescriptor(description=text, floating_point_range=[
+            FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)])
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Refuse values that cannot be used, alone or with the others (declared ones so far), with the reason."""
+        values = {name: self.get_parameter(name).value for name in _DEFAULTS if self.has_parameter(name)}
+        for p in parameters:
+            reason = _invalid_reason(p)
+            if not reason and p.name == "geometry":  # read-only: only at declaration
+                try:
+                    self._pending_geometry = load_geometry(p.value)
+                except RoverModelError as error:
+                    reason = str(error)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            if p.name in _DEFAULTS:
+                values[p.name] = p.value
+        reason = _combination_reason(values)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, parameters: list[Parameter]) -> None:
+        if not self._declared:
+            return
+        names = {p.name for p in parameters if p.name in _DEFAULTS}
+        if not names:
+            return
+        self._p.update({name: self.get_parameter(name).value for name in names})
+        self._changed = True
+        if "rate_hz" in names:
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / self._p["rate_hz"], self._on_timer)
+        if "diagnostics_period_s" in names:
+            self.destroy_timer(self._diagnostics_timer)
+            self._diagnostics_timer = self.create_timer(self._p["diagnostics_period_s"], self._publish_diagnostics)
+        if "input_timeout_s" in names:
+            self._energy.max_gap_s = self._p["input_timeout_s"]
+        if "terrain_marker_max_points" in names:
+            self._terrain_marker = None
+        self.get_logger().info("parameters set: " + ", ".join(f"{n}={self._p[n]!r}" for n in sorted(names)))
+
+    # ------------------------------------------------------------------------------------------ inputs
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_terrain(self, msg) -> None:
+        try:
+            terrain = pointcloud_to_terrain(msg, name="terrain")
+        except MessageError as error:
+            self._terrain, self._terrain_fault = None, f"invalid terrain on {TERRAIN_TOPIC}: {error}"
+        else:
+            self._terrain, self._terrain_fault = terrain, ""
+            n_rows, n_cols = terrain.shape
+            self.get_logger().info(f"terrain received: {n_rows} x {n_cols} points, spacing {terrain.spacing_m:.6g} m")
+        self._terrain_marker = None
+        self._changed = True
+
+    def _on_pose(self, msg) -> None:
+        try:
+            position, quaternion = pose_stamped_to_arrays(msg, frame_id=MAP_FRAME)
+        except MessageError as error:
+            self._pose, self._pose_fault = None, f"invalid pose on {POSTURE_TOPIC}: {error}"
+        else:
+            self._pose, self._pose_fault = _Pose(position, quaternion, self._now_ns()), ""
+        self._changed = True
+
+    def _on_joint_state(self, msg) -> None:
+        try:
+            _, velocities, efforts = joint_state_to_wheels(msg)
+            stamp_s = seconds_from_stamp(msg.header.stamp)
+        except MessageError as error:
+            self._wheels, self._wheels_fault = None, f"invalid joint state on {JOINT_STATES_TOPIC}: {error}"
+        else:
+            self._wheels = _Wheels(velocities, efforts, msg.header.stamp, self._now_ns())
+            self._wheels_fault = ""
+            power = float(np.sum(power_for_output_torques_w(FSRL_MOTORS, efforts)))
+            self._energy.add(stamp_s, power)
+        self._changed = True
+
+    # ------------------------------------------------------------------------------------------ estimation
+    def _input_fault(self) -> str:
+        """Why no estimate can be made now ('' when the inputs are usable)."""
+        for fault in (self._terrain_fault, self._pose_fault, self._wheels_fault):
+            if fault:
+                return fault
+        now = self._now_ns()
+        timeout_ns = self._p["input_timeout_s"] * 1e9
+        for what, topic, received in (("pose", POSTURE_TOPIC, self._pose.received_ns),
+                                      ("joint state", JOINT_STATES_TOPIC, self._wheels.received_ns)):
+            if now - received > timeout_ns:
+                return (f"stale {what}: none on {topic} for more than input_timeout_s = "
+                        f"{self._p['input_timeout_s']:g} s")
+        return ""
+
+    def _update_posture(self) -> str:
+        """Solve the posture if the terrain, pose or contact model changed; return the fault ('' if none)."""
+        pose = self._pose
+        key = (self._terrain.fingerprint, pose.position_m.tobytes(), pose.quaternion_xyzw.tobytes(),
+               self._p["contact_model"])
+        if key == self._posture_key:
+            return self._posture_fault
+        self._posture_key, self._posture, self._margins = key, None, None
+        try:
+            yaw = float(yaw_roll_pitch_rad(pose.quaternion_xyzw)[0])
+            solution = solve_posture_at_body(self._terrain, self.geometry, float(pose.position_m[0]),
+                                             float(pose.position_m[1]), yaw, contact=self._p["contact_model"],
+                                             offset_guess_m=self._offset_m)
+            posture = solution.posture
+            margins = stability_margin(posture, self.geometry)
+        except OffMapError as error:
+            self._posture_fault = f"posture off the map: {error}"
+        except RoverModelError as error:
+            self._posture_fault = f"no posture solution: {error}"
+        else:
+            self._posture, self._margins, self._posture_fault = posture, margins, ""
+            self._offset_m = solution.offset_m
+            self._orientation_error_rad = _angle_between(rotation_from_quaternion(pose.quaternion_xyzw),
+                                                         np.asarray(posture.rotation))
+        return self._posture_fault
+
+    def _update(self) -> None:
+        fault = self._input_fault() or self._update_posture()
+        estimate = None
+        if not fault:
+            try:
+                estimate = estimate_forces(self.geometry, self._posture, self._wheels.efforts_nm,
+                                           mu_static=self._p["mu_static"], mu_dynamic=self._p["mu_dynamic"],
+                                           margins=self._margins)
+            except RoverModelError as error:
+                fault = f"no force estimate: {error}"
+        self._fault, self._estimate = fault, estimate
+        self._log_fault(fault)
+
+    def _log_fault(self, fault: str) -> None:
+        """Log a new fault at once and a lasting one every LOG_THROTTLE_S of wall time; a recovery once.
+
+        Waiting for a first message is expected at start-up: a warning; any other fault is an error.
+        """
+        now = time.monotonic()
+        if fault and (fault != self._logged_fault or now - self._logged_at >= LOG_THROTTLE_S):
+            if fault in _WAITING.values():
+                self.get_logger().warning(fault)
+            else:
+                self.get_logger().error(fault)
+            self._logged_at = now
+        elif not fault and self._logged_fault:
+            self.get_logger().info("inputs usable again: estimating")
+        self._logged_fault = fault
+
+    # ------------------------------------------------------------------------------------------ publishing
+    def _on_timer(self) -> None:
+        if not self._changed and not self._fault and self._input_fault():
+            self._changed = True  # nothing new arrived, and an input went stale
+        if self._changed:
+            self._changed = False
+            self._update()
+            if not self._fault:
+                try:
+                    self._publish_estimate()
+                except MessageError as error:   # a value no message can carry: report it, publish zeros
+                    self._fault, self._estimate = f"no force estimate: {error}", None
+                    self._log_fault(self._fault)
+            if self._fault and self._fault != self._published_fault:
+                self._publish_zero()
+            self._published_fault = self._fault
+        self._publish_terrain_marker()
+
+    def _publish_estimate(self) -> None:
+        e, stamp = self._estimate, self._wheels.stamp
+        for i, pub in enumerate(self._wrench_pubs):
+            pub.publish(contact_wrench(i, e.normal_forces_n[i], e.traction_forces_n[i], e.lateral_forces_n[i],
+                                       e.drive_torques_nm[i], stamp))
+        self._slip_pub.publish(slip_to_message(e.slip_ratios))
+        levels = [wheel_level(e, i)[0] for i in range(N_WHEELS)]
+        array = markers.rover_markers(self.geometry, self._posture, stamp, normal_forces_n=e.normal_forces_n,
+                                      traction_forces_n=e.traction_forces_n, wheel_levels=levels,
+                                      force_arrow_scale_m_per_n=self._p["force_arrow_scale_m_per_n"])
+        self._publish_markers(array)
+
+    def _publish_zero(self) -> None:
+        stamp = self.get_clock().now()
+        for i, pub in enumerate(self._wrench_pubs):
+            pub.publish(contact_wrench(i, 0.0, 0.0, 0.0, 0.0, stamp))
+        self._slip_pub.publish(slip_to_message(np.zeros(N_WHEELS)))
+        self._publish_markers(markers.delete_rover_markers(stamp))
+
+    def _publish_markers(self, array) -> None:
+        if not self._markers_cleared:  # clear what an earlier run left on the displays
+            array.markers.insert(0, markers.delete_all_marker())
+            self._markers_cleared = True
+            self._terrain_marker_ns = None  # the terrain mesh goes again right after
+        self._markers_pub.publish(array)
+
+    def _publish_terrain_marker(self) -> None:
+        now = self._now_ns()
+        due = (self._terrain_marker_ns is None
+               or now - self._terrain_marker_ns >= TERRAIN_MARKER_PERIOD_S * 1e9)
+        if self._terrain_marker is None:
+            if self._terrain is None:
+                marker = markers.delete_terrain_marker()
+            else:
+                try:
+                    marker = markers.terrain_marker(self._terrain, self.get_clock().now(),
+                                                    max_points=self._p["terrain_marker_max_points"])
+                except MessageError as error:  # a terrain beyond the float32 range: nothing to draw
+                    self.get_logger().error(f"terrain marker: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+                    return
+            self._terrain_marker = TOPICS[MARKERS_TOPIC].msg_type(markers=[marker])
+            due = True
+        if due and self._markers_cleared:
+            self._markers_pub.publish(self._terrain_marker)
+            self._terrain_marker_ns = now
+
+    def _publish_diagnostics(self) -> None:
+        node = self.get_name()
+        statuses = []
+        e = self._estimate
+        if self._fault or e is None:
+            reason = self._fault or "no estimate yet"
+            # Unknown values read nan (a 0 would claim a lost contact or a tipped rover).
+            for joint in WHEEL_JOINTS:
+                statuses.append(diagnostic_status(f"{node}: {joint}", DiagnosticStatus.ERROR, f"no estimate: {reason}",
+                                                  dict.fromkeys(WHEEL_DIAGNOSTIC_KEYS, math.nan)))
+            statuses.append(diagnostic_status(
+                f"{node}: rover", DiagnosticStatus.ERROR, reason,
+                {"stability_margin": math.nan, "power_w": math.nan, "energy_j": self._energy.energy_j,
+                 "contact_model": self._p["contact_model"]}))
+        else:
+            velocities = self._wheels.velocities_rad_s
+            for i, joint in enumerate(WHEEL_JOINTS):
+                level, message = wheel_level(e, i)
+                statuses.append(diagnostic_status(f"{node}: {joint}", level, message, {
+                    "normal_force_n": float(e.normal_forces_n[i]), "traction_force_n": float(e.traction_forces_n[i]),
+                    "slip_ratio": float(e.slip_ratios[i]), "torque_saturation_ratio": float(e.torque_ratios[i]),
+                    "lateral_force_n": float(e.lateral_forces_n[i]), "drive_torque_nm": float(e.drive_torques_nm[i]),
+                    "wheel_velocity_rad_s": float(velocities[i]),
+                    "state": _STATE_NAMES[WheelState(int(e.wheel_states[i]))]}))
+            level, message = rover_level(e, warn_margin=self._p["stability_warn_margin"],
+                                         error_margin=self._p["stability_error_margin"],
+                                         orientation_error_rad=self._orientation_error_rad)
+            statuses.append(diagnostic_status(f"{node}: rover", level, message, {
+                "stability_margin": e.stability_margin, "power_w": e.power_w, "energy_j": self._energy.energy_j,
+                "support_margin": e.support_margin, "consistent": e.consistent,
+                "orientation_error_rad": self._orientation_error_rad, "net_force_x_n": e.net_force_x_n,
+                "contact_model": self._p["contact_model"], "terrain": self._terrain.fingerprint}))
+        self._diagnostics_pub.publish(diagnostic_array(statuses, self.get_clock().now()))
+
+
+# ------------------------------------------------------------------------------------------------ validation
+def _invalid_reason(p: Parameter) -> str:
+    """Why a single parameter value is refused ('' if it is acceptable)."""
+    if p.name == "contact_model":
+        if p.value not in CONTACT_MODELS:
+            return f"contact_model must be one of {', '.join(CONTACT_MODELS)}; got {p.value!r}."
+    elif p.name in PARAMETER_RANGES:
+        low, high, unit = PARAMETER_RANGES[p.name]
+        value = p.value
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                or not low <= value <= high:
+            return f"{p.name} must be a number in [{low:g}, {high:g}] {unit}; got {value!r}."
+    return ""
+
+
+def _combination_reason(values: dict) -> str:
+    """Why a set of parameter values is refused as a whole ('' if it is acceptable)."""
+    if "mu_dynamic" in values and "mu_static" in values and values["mu_dynamic"] > values["mu_static"]:
+        return (f"mu_dynamic ({values['mu_dynamic']!r}) must not exceed mu_static ({values['mu_static']!r}): a "
+                "slipping wheel cannot carry more traction than a sticking one.")
+    if ("stability_error_margin" in values and "stability_warn_margin" in values
+            and values["stability_error_margin"] > values["stability_warn_margin"]):
+        return (f"stability_error_margin ({values['stability_error_margin']!r}) must not exceed "
+                f"stability_warn_margin ({values['stability_warn_margin']!r}).")
+    return ""
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
+    if "ROS_LOCALHOST_ONLY" not in os.environ:
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init(args=args)
+    try:
+        node = ForceEstimator()
+    except (InvalidParameterValueException, InvalidParameterTypeException) as error:
+        print(f"force_estimator: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # SIGINT/SIGTERM can shut the context down while a callback publishes or the executor waits; rclpy then
+        # raises its RCLError (a RuntimeError) instead of ExternalShutdownException.  That is a shutdown too.
+        if rclpy.ok():
+            raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,528 @@
+"""force_estimator: its pure functions, and the node as a real process (oracle forces, diagnostics, faults, exit).
+
+The node runs as the colcon-installed executable, started as ``ros2 run rover_sim_node force_estimator`` does
+(a bash sourcing ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
+``<prefix>/lib/rover_sim_node/force_estimator``).  The test process publishes a terrain, a ``/posture`` and
+``/joint_states`` from an rclpy node of its own context in the test's ROS domain, and compares what comes back
+with :func:`rover_model.statics.planar_response` computed here on the same terrain (the cloud read back) and the
+same posture.  Every wait is bounded by a deadline.
+"""
+
+import math
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+pytestmark = pytest.mark.ros
+
+PACKAGE = "rover_sim_node"
+EXECUTABLE = "force_estimator"
+START_TIMEOUT_S = 20.0   # process start, discovery and the first diagnostics
+REPLY_TIMEOUT_S = 10.0   # one service reply or one result
+EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
+MU_STATIC, MU_DYNAMIC = 0.6, 0.5   # the node's defaults
+FORCE_ATOL_N = 1e-9
+
+
+@pytest.fixture(scope="module")
+def ros():
+    """The modules under test, imported only when the ``ros`` marker let the test run."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from rover_model import terrain as terrain_mod
+    from rover_model.geometry import preset
+    from rover_model.kinematics import solve_posture
+    from rover_model.motor import FSRL_MOTORS, power_for_output_torques_w
+    from rover_model.planar import WheelState
+    from rover_model.stability import stability_margin
+    from rover_model.statics import planar_response
+    from rover_msgs_py import conversions, interface, markers
+    from rover_sim_node import force_estimator
+
+    class Namespace:
+        pass
+
+    ns = Namespace()
+    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter, ns.SetParameters = (rclpy, SingleThreadedExecutor, Parameter,
+                                                                           SetParameters)
+    ns.DiagnosticArray, ns.DiagnosticStatus = DiagnosticArray, DiagnosticStatus
+    ns.terrain, ns.preset, ns.solve_posture, ns.planar_response = terrain_mod, preset, solve_posture, planar_response
+    ns.stability_margin, ns.WheelState = stability_margin, WheelState
+    ns.FSRL_MOTORS, ns.power_for_output_torques_w = FSRL_MOTORS, power_for_output_torques_w
+    ns.conv, ns.iface, ns.markers, ns.fe = conversions, interface, markers, force_estimator
+    return ns
+
+
+# ------------------------------------------------------------------------------------------- pure functions
+@pytest.fixture(scope="module")
+def flat_case(ros):
+    """The lab rover on flat ground (terrain read back from its cloud, as the node gets it) and its posture."""
+    g = ros.preset("fsrl")
+    t = ros.conv.pointcloud_to_terrain(ros.conv.terrain_to_pointcloud(ros.terrain.flat(1.5, 1.2, spacing_m=0.05),
+                                                                       0.0))
+    return g, t, ros.solve_posture(t, g, 0.5, 0.4, 0.2)
+
+
+def test_estimate_forces_is_the_planar_response_with_thesis_ratios(ros, flat_case):
+    g, _, p = flat_case
+    tau = np.array([0.0, 0.0, 0.65, 0.4, 0.0, 0.0])
+    e = ros.fe.estimate_forces(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+    r = ros.planar_response(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+    assert_allclose(e.normal_forces_n, r.normal_forces_n, rtol=0, atol=0)
+    assert_allclose(e.traction_forces_n, r.traction_forces_n, rtol=0, atol=0)
+    assert_allclose(e.lateral_forces_n, r.loads.lateral_forces_n[0], rtol=0, atol=0)
+    assert list(e.wheel_states) == list(r.wheel_states)
+    # 3-48 with the static friction, 3-47 with the geometry's saturation torque.
+    assert_allclose(e.slip_ratios, np.abs(r.traction_forces_n) / (MU_STATIC * r.normal_forces_n), rtol=1e-15)
+    assert_allclose(e.torque_ratios, np.abs(tau) / g.max_wheel_torque_nm, rtol=1e-15)
+    assert_allclose(e.power_w, np.sum(ros.power_for_output_torques_w(ros.FSRL_MOTORS, tau)), rtol=1e-15)
+    assert e.power_w > 0.0
+    m = ros.stability_margin(p, g)
+    assert e.stability_margin == float(m.force_angle_margin)
+    assert e.support_margin == float(m.support_margin)
+    assert_allclose(e.stability_margin, 1.0, atol=1e-9)        # flat ground is the nominal case
+    # The front right wheel slips (the motor near saturation), the rear left is near the limit.
+    assert e.wheel_states[2] == ros.WheelState.SLIP_FORWARD
+    assert ros.fe.wheel_level(e, 2)[0] == ros.DiagnosticStatus.ERROR
+    assert "slipping forward" in ros.fe.wheel_level(e, 2)[1] and "saturation" in ros.fe.wheel_level(e, 2)[1]
+    assert 0.8 <= e.slip_ratios[3] < 1.0 and e.torque_ratios[3] < 0.9
+    assert ros.fe.wheel_level(e, 3) [0] == ros.DiagnosticStatus.WARN
+    assert [ros.fe.wheel_level(e, i)[0] for i in (0, 1, 4, 5)] == [ros.DiagnosticStatus.OK] * 4
+
+
+def test_wheel_and_rover_levels_follow_the_thresholds(ros, flat_case):
+    g, _, p = flat_case
+    base = ros.fe.estimate_forces(g, p, np.zeros(6), mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+
+    def with_(**changes):
+        values = {k: getattr(base, k) for k in base.__dataclass_fields__}
+        for key, (i, v) in changes.items():
+            arr = np.array(values[key], dtype=float if key != "wheel_states" else int)
+            arr[i] = v
+            values[key] = arr
+        return ros.fe.ForceEstimate(**values)
+
+    OK, WARN, ERROR = ros.DiagnosticStatus.OK, ros.DiagnosticStatus.WARN, ros.DiagnosticStatus.ERROR
+    cases = [
+        (with_(slip_ratios=(0, 0.7999)), OK), (with_(slip_ratios=(0, 0.8)), WARN),
+        (with_(slip_ratios=(0, 0.9999)), WARN), (with_(slip_ratios=(0, 1.0)), ERROR),
+        (with_(torque_ratios=(0, 0.8999)), OK), (with_(torque_ratios=(0, 0.9)), WARN),
+        (with_(wheel_states=(0, int(ros.WheelState.SLIP_BACKWARD))), ERROR),
+        (with_(wheel_states=(0, int(ros.WheelState.LIFTED)), normal_forces_n=(0, 0.0)), ERROR),
+        (with_(normal_forces_n=(0, 0.0)), ERROR),
+    ]
+    for estimate, expected in cases:
+        assert ros.fe.wheel_level(estimate, 0)[0] == expected
+        assert ros.fe.wheel_level(estimate, 1)[0] == OK
+    assert "lost contact" in ros.fe.wheel_level(cases[-1][0], 0)[1]
+
+    def rover(margin, **kwargs):
+        values = {k: getattr(base, k) for k in base.__dataclass_fields__}
+        values.update(stability_margin=margin, **kwargs)
+        return ros.fe.rover_level(ros.fe.ForceEstimate(**values), warn_margin=0.3, error_margin=0.1)[0]
+
+    assert [rover(m) for m in (1.0, 0.31, 0.3, 0.11, 0.1, 0.0, math.nan)] == [OK, OK, WARN, WARN, ERROR, ERROR,
+                                                                               ERROR]
+    assert rover(1.0, consistent=False) == WARN
+
+
+def test_energy_meter_holds_each_sample_until_the_next_stamp(ros):
+    meter = ros.fe.EnergyMeter(max_gap_s=1.0)
+    for t, p in [(10.0, 2.0), (10.5, 4.0), (10.75, 1.0), (12.0, 3.0), (11.0, 5.0), (11.25, 0.0)]:
+        meter.add(t, p)
+    # 2 W for 0.5 s, 4 W for 0.25 s; the 1.25 s gap is longer than max_gap_s; the stamp going back restarts.
+    assert_allclose(meter.energy_j, 2.0 * 0.5 + 4.0 * 0.25 + 5.0 * 0.25, rtol=1e-15)
+    assert meter.samples == 6
+
+
+def test_load_geometry_presets_files_and_refusals(ros, tmp_path):
+    assert ros.fe.load_geometry("lsr1") == ros.preset("lsr1")
+    path = tmp_path / "rover.yaml"
+    ros.preset("lsr1").save_yaml(path)
+    assert ros.fe.load_geometry(str(path)) == ros.preset("lsr1")
+    for bad in ("moon", "", str(tmp_path / "none.yaml")):
+        with pytest.raises(ValueError, match="preset"):
+            ros.fe.load_geometry(bad)
+
+
+# ------------------------------------------------------------------------------------------------ the process
+@pytest.fixture
+def start_node(ros_env, ros_ws_install, tmp_path):
+    """Callable ``start_node(*ros_args) -> Popen`` running the installed executable like ``ros2 run``."""
+    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
+                   f"print(get_package_prefix({PACKAGE!r}))")
+    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
+              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
+              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
+    processes = []
+
+    def start(*ros_args):
+        args = ["--ros-args", *ros_args] if ros_args else []
+        index = len(processes)
+        out = open(tmp_path / f"node{index}.out", "w")
+        err = open(tmp_path / f"node{index}.err", "w")
+        process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env, cwd=tmp_path,
+                                   stdout=out, stderr=err)
+        out.close()
+        err.close()
+        process.log = lambda: ((tmp_path / f"node{index}.out").read_text()
+                               + (tmp_path / f"node{index}.err").read_text())
+        processes.append(process)
+        return process
+
+    yield start
+    for process in processes:
+        if process.poll() is None:
+            process.kill()
+            process.wait(timeout=EXIT_TIMEOUT_S)
+
+
+class Client:
+    """The test's rclpy node: publishes the inputs, records the outputs, spins with deadlines."""
+
+    def __init__(self, ros, domain_id):
+        self.ros = ros
+        iface = ros.iface
+        self.context = ros.rclpy.Context()
+        ros.rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = ros.rclpy.create_node("force_estimator_test", context=self.context)
+        self.executor = ros.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        spec = iface.TOPICS
+        self.terrain_pub = self.node.create_publisher(spec[iface.TERRAIN_TOPIC].msg_type, iface.TERRAIN_TOPIC,
+                                                      iface.TERRAIN_QOS)
+        self.pose_pub = self.node.create_publisher(spec[iface.POSTURE_TOPIC].msg_type, iface.POSTURE_TOPIC,
+                                                   iface.RELIABLE_QOS)
+        self.joints_pub = self.node.create_publisher(spec[iface.JOINT_STATES_TOPIC].msg_type,
+                                                     iface.JOINT_STATES_TOPIC, iface.RELIABLE_QOS)
+        self.wrenches = [[] for _ in iface.WHEEL_CONTACT_TOPICS]
+        for i, topic in enumerate(iface.WHEEL_CONTACT_TOPICS):
+            self.node.create_subscription(spec[topic].msg_type, topic, self.wrenches[i].append, iface.RELIABLE_QOS)
+        self.slips, self.marker_arrays, self.statuses = [], [], []
+        self.node.create_subscription(spec[iface.WHEEL_SLIP_TOPIC].msg_type, iface.WHEEL_SLIP_TOPIC,
+                                      self.slips.append, iface.RELIABLE_QOS)
+        self.node.create_subscription(spec[iface.MARKERS_TOPIC].msg_type, iface.MARKERS_TOPIC,
+                                      self.marker_arrays.append, iface.RELIABLE_QOS)
+        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      iface.RELIABLE_QOS)
+        self._set = self.node.create_client(ros.SetParameters, "/force_estimator/set_parameters")
+
+    def _on_diagnostics(self, msg):
+        names = {s.name: s for s in msg.status if s.name.startswith("force_estimator: ")}
+        if names:
+            self.statuses.append(names)
+
+    def spin_until(self, predicate, timeout_s, process=None):
+        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.05)
+            if predicate():
+                return True
+            if process is not None and process.poll() is not None:
+                return False
+        return False
+
+    def wait_for_subscribers(self, process):
+        """Until the node's subscriptions have matched the three input publishers."""
+        ok = self.spin_until(lambda: all(p.get_subscription_count() > 0
+                                         for p in (self.terrain_pub, self.pose_pub, self.joints_pub)),
+                             START_TIMEOUT_S, process)
+        assert ok, f"the node did not subscribe to its inputs (exit code {process.poll()})\n{process.log()}"
+
+    def publish_terrain(self, terrain):
+        """Publish ``terrain`` as the node receives it; return the terrain read back from the cloud (the oracle's)."""
+        cloud = self.ros.conv.terrain_to_pointcloud(terrain, 0.0)
+        self.terrain_pub.publish(cloud)
+        return self.ros.conv.pointcloud_to_terrain(cloud)
+
+    def publish_pose(self, posture, stamp_s=1.0):
+        self.pose_pub.publish(self.ros.conv.posture_to_pose_stamped(posture, stamp_s))
+
+    def publish_joints(self, efforts_nm, stamp_s, velocities=None):
+        velocities = np.zeros(6) if velocities is None else velocities
+        self.joints_pub.publish(self.ros.conv.wheel_joint_state(np.zeros(6), velocities, efforts_nm, stamp_s))
+
+    def latest_wrenches_stamped(self, stamp_s):
+        """The six latest wrenches, if every one carries ``stamp_s``; else None."""
+        if not all(self.wrenches):
+            return None
+        latest = [w[-1] for w in self.wrenches]
+        ok = all(self.ros.conv.seconds_from_stamp(w.header.stamp) == pytest.approx(stamp_s, abs=1e-9) for w in latest)
+        return latest if ok else None
+
+    def wait_wrenches(self, stamp_s, process):
+        assert self.spin_until(lambda: self.latest_wrenches_stamped(stamp_s) is not None, REPLY_TIMEOUT_S, process), (
+            f"no six wrenches stamped {stamp_s} s (exit code {process.poll()}); latest diagnostics "
+            f"{self.summary()}\n{process.log()}")
+        return self.latest_wrenches_stamped(stamp_s)
+
+    def wait_status(self, predicate, process, what):
+        """Spin until a diagnostics message whose statuses (name -> status) satisfy ``predicate``; return it."""
+        start = len(self.statuses)
+        found = lambda: any(predicate(s) for s in self.statuses[start:])  # noqa: E731
+        assert self.spin_until(found, REPLY_TIMEOUT_S, process), (
+            f"no diagnostics with {what} (exit code {process.poll()}); latest {self.summary()}\n{process.log()}")
+        return next(s for s in self.statuses[start:] if predicate(s))
+
+    def wait_rover_at(self, posture, process):
+        """Until the rover markers show the wheels of ``posture`` (the node has taken that pose and terrain)."""
+        def shown():
+            arrays = [a for a in self.marker_arrays if any(m.ns == self.ros.markers.WHEELS_NS and m.action == m.ADD
+                                                           for m in a.markers)]
+            if not arrays:
+                return False
+            wheels = [m for m in arrays[-1].markers if m.ns == self.ros.markers.WHEELS_NS]
+            centers = [(m.pose.position.x, m.pose.position.y, m.pose.position.z) for m in wheels]
+            return np.allclose(centers, posture.wheel_centers_m, rtol=0, atol=1e-9)
+        assert self.spin_until(shown, REPLY_TIMEOUT_S, process), (
+            f"the rover markers never showed the new posture; latest diagnostics {self.summary()}\n{process.log()}")
+
+    def summary(self):
+        if not self.statuses:
+            return "none"
+        return {n: (self.ros.conv.level_name(s.level), s.message) for n, s in self.statuses[-1].items()}
+
+    def set_parameter(self, name, value):
+        assert self._set.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), "no set_parameters service"
+        request = self.ros.SetParameters.Request()
+        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
+        future = self._set.call_async(request)
+        assert self.spin_until(future.done, REPLY_TIMEOUT_S), "no reply from set_parameters"
+        (result,) = future.result().results
+        return result
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.ros.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def client(ros, ros_env):
+    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
+    yield c
+    c.close()
+
+
+def _values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _wheel_name(ros, i):
+    return f"force_estimator: {ros.iface.WHEEL_JOINTS[i]}"
+
+
+def _stop(process, signum):
+    process.send_signal(signum)
+    try:
+        code = process.wait(timeout=EXIT_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
+    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
+
+
+def _assert_wrenches_match(ros, wrenches, response, torques):
+    lateral = response.loads.lateral_forces_n[0]
+    for i, w in enumerate(wrenches):
+        assert w.header.frame_id == ros.iface.contact_frame_id(i)
+        got = [w.wrench.force.z, w.wrench.force.x, w.wrench.force.y, w.wrench.torque.y]
+        want = [response.normal_forces_n[i], response.traction_forces_n[i], lateral[i], torques[i]]
+        assert_allclose(got, want, rtol=0, atol=FORCE_ATOL_N, err_msg=ros.iface.WHEEL_JOINTS[i])
+        assert w.wrench.torque.x == 0.0 and w.wrench.torque.z == 0.0
+
+
+def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
+    g = ros.preset("fsrl")
+    node = start_node("-p", "input_timeout_s:=60.0", "-p", "diagnostics_period_s:=0.2",
+                      "-p", "terrain_marker_max_points:=3000")
+    # Without inputs: node-level ERROR on the rover and on every wheel, the reason named.
+    status = client.wait_status(lambda s: "force_estimator: rover" in s, node, "a rover status")
+    assert status["force_estimator: rover"].level == ros.DiagnosticStatus.ERROR
+    assert "no terrain" in status["force_estimator: rover"].message
+    assert all(status[_wheel_name(ros, i)].level == ros.DiagnosticStatus.ERROR for i in range(6))
+    # Unknown values read nan, never a 0 that would mean a lost contact or a tipped rover.
+    assert _values(status[_wheel_name(ros, 0)]) == dict.fromkeys(ros.iface.WHEEL_DIAGNOSTIC_KEYS, "nan")
+    rover = _values(status["force_estimator: rover"])
+    assert (rover["stability_margin"], rover["power_w"], rover["energy_j"]) == ("nan", "nan", "0.0")
+    client.wait_for_subscribers(node)
+
+    # (1) Flat ground, zero torques: the oracle's forces; the normal forces carry the weight m g.
+    flat = client.publish_terrain(ros.terrain.flat(1.5, 1.2, spacing_m=0.05))
+    p = ros.solve_posture(flat, g, 0.5, 0.4, 0.2)
+    client.publish_pose(p)
+    client.publish_joints(np.zeros(6), 10.0)
+    wrenches = client.wait_wrenches(10.0, node)
+    oracle = ros.planar_response(g, p, np.zeros(6), mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+    _assert_wrenches_match(ros, wrenches, oracle, np.zeros(6))
+    weight = g.total_mass_kg * 9.80665
+    assert_allclose(sum(w.wrench.force.z for w in wrenches), weight, rtol=1e-9)
+    assert min(w.wrench.force.z for w in wrenches) > 1.0       # every wheel loaded
+    assert client.spin_until(lambda: client.slips and list(client.slips[-1].data) == [0.0] * 6, REPLY_TIMEOUT_S)
+
+    def all_ok(s):
+        names = [_wheel_name(ros, i) for i in range(6)] + ["force_estimator: rover"]
+        return all(n in s and s[n].level == ros.DiagnosticStatus.OK for n in names)
+
+    status = client.wait_status(all_ok, node, "every status OK")
+    for i in range(6):
+        values = _values(status[_wheel_name(ros, i)])
+        assert tuple(values)[:4] == ros.iface.WHEEL_DIAGNOSTIC_KEYS
+        assert float(values["normal_force_n"]) == pytest.approx(oracle.normal_forces_n[i], abs=FORCE_ATOL_N)
+        assert float(values["slip_ratio"]) == 0.0 and float(values["torque_saturation_ratio"]) == 0.0
+        assert values["state"] == "stick"
+    rover = _values(status["force_estimator: rover"])
+    assert tuple(rover)[:3] == ros.iface.ROVER_DIAGNOSTIC_KEYS
+    assert float(rover["stability_margin"]) == pytest.approx(1.0, abs=1e-9)
+    assert float(rover["power_w"]) == 0.0 and float(rover["energy_j"]) == 0.0
+
+    # Markers: the terrain mesh within its budget, and the rover (24 markers) in map with stable ids.
+    def terrain_markers():
+        return [m for a in client.marker_arrays for m in a.markers if m.ns == ros.markers.TERRAIN_NS
+                and m.action == m.ADD]
+    assert client.spin_until(lambda: terrain_markers(), REPLY_TIMEOUT_S, node), "no terrain marker"
+    mesh = terrain_markers()[-1]
+    assert mesh.type == mesh.TRIANGLE_LIST and mesh.header.frame_id == "map"
+    assert 0 < len(mesh.points) <= 3000 and len(mesh.points) % 6 == 0 and len(mesh.colors) == len(mesh.points)
+    rover_arrays = [a for a in client.marker_arrays if any(m.ns == ros.markers.WHEELS_NS for m in a.markers)]
+    assert rover_arrays, "no rover markers"
+    drawn = [m for m in rover_arrays[-1].markers if m.action != m.DELETEALL]
+    assert [(m.ns, m.id) for m in drawn] == [(ns, i) for ns, ids in ros.markers.ROVER_MARKER_IDS.items() for i in ids]
+    assert all(m.header.frame_id == "map" for m in drawn)
+    normals = [m for m in drawn if m.ns == ros.markers.NORMAL_FORCES_NS]
+    lengths = [math.dist((m.points[0].x, m.points[0].y, m.points[0].z), (m.points[1].x, m.points[1].y,
+                                                                         m.points[1].z)) for m in normals]
+    assert_allclose(lengths, 0.01 * oracle.normal_forces_n, rtol=1e-9)   # default 0.01 m/N
+
+    # (2) A large torque on two wheels: the front right slips (ERROR), the rear left nears the limit (WARN).
+    tau = np.array([0.0, 0.0, 0.65, 0.4, 0.0, 0.0])
+    client.publish_joints(tau, 11.0)
+    client.publish_joints(tau, 11.5)
+    wrenches = client.wait_wrenches(11.5, node)
+    oracle = ros.planar_response(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+    _assert_wrenches_match(ros, wrenches, oracle, tau)
+    expected = ros.fe.estimate_forces(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+    levels = [ros.fe.wheel_level(expected, i)[0] for i in range(6)]
+    OK, WARN, ERROR = ros.DiagnosticStatus.OK, ros.DiagnosticStatus.WARN, ros.DiagnosticStatus.ERROR
+    assert levels == [OK, OK, ERROR, WARN, OK, OK]
+    status = client.wait_status(lambda s: _wheel_name(ros, 2) in s and s[_wheel_name(ros, 2)].level == ERROR,
+                                node, "the front right wheel ERROR")
+    assert [status[_wheel_name(ros, i)].level for i in range(6)] == levels
+    front, rear = _values(status[_wheel_name(ros, 2)]), _values(status[_wheel_name(ros, 3)])
+    assert front["state"] == "slip_forward" and float(front["torque_saturation_ratio"]) >= 0.9
+    assert float(front["traction_force_n"]) == pytest.approx(MU_DYNAMIC * float(front["normal_force_n"]), rel=1e-12)
+    assert 0.8 <= float(rear["slip_ratio"]) < 1.0
+    assert float(rear["slip_ratio"]) == pytest.approx(expected.slip_ratios[3], rel=1e-12)
+    power = float(np.sum(ros.power_for_output_torques_w(ros.FSRL_MOTORS, tau)))
+    rover = _values(status["force_estimator: rover"])
+    assert float(rover["power_w"]) == pytest.approx(power, rel=1e-12)
+    # Energy over the stamps: 0 W from 10 s to 11 s, then `power` from 11 s to 11.5 s.
+    assert float(rover["energy_j"]) == pytest.approx(0.5 * power, rel=1e-12)
+    assert client.spin_until(lambda: list(client.slips[-1].data)[3] == pytest.approx(expected.slip_ratios[3]),
+                             REPLY_TIMEOUT_S)
+
+    # (3) A new terrain, a slope, with the rover turned across it: lateral forces, and again the oracle.
+    slope = client.publish_terrain(ros.terrain.slope(math.radians(18.0), length_m=1.5, width_m=1.2,
+                                                     spacing_m=0.05))
+    p = ros.solve_posture(slope, g, 0.6, 0.5, 0.3)
+    tau = np.array([0.03, 0.05, 0.01, 0.03, 0.05, 0.01])
+    client.publish_pose(p)
+    client.publish_joints(tau, 12.0)
+    client.wait_rover_at(p, node)            # inputs on different topics may arrive in any order
+    client.publish_joints(tau, 12.5)
+    wrenches = client.wait_wrenches(12.5, node)
+    oracle = ros.planar_response(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
+    assert np.min(np.abs(oracle.loads.lateral_forces_n)) > 0.1
+    _assert_wrenches_match(ros, wrenches, oracle, tau)
+    status = client.wait_status(
+        lambda s: "force_estimator: rover" in s and float(_values(s["force_estimator: rover"])
+                                                          ["stability_margin"]) < 0.99, node, "the slope's margin")
+    assert float(_values(status["force_estimator: rover"])["stability_margin"]) == pytest.approx(
+        float(ros.stability_margin(p, g).force_angle_margin), rel=1e-12)
+
+    # (4) A pose off the map: ERROR with the reason, zero outputs, and the node carries on.
+    counts = [len(w) for w in client.wrenches]
+    off = ros.conv.posture_to_pose_stamped(p, 1.0)
+    off.pose.position.x = 5.0
+    client.pose_pub.publish(off)
+    status = client.wait_status(lambda s: "off the map" in s["force_estimator: rover"].message, node,
+                                "an off-map ERROR")
+    assert status["force_estimator: rover"].level == ERROR
+    assert all(status[_wheel_name(ros, i)].level == ERROR for i in range(6))
+    assert client.spin_until(lambda: all(len(w) > c for w, c in zip(client.wrenches, counts)), REPLY_TIMEOUT_S, node)
+    assert all(w[-1].wrench.force.z == 0.0 and w[-1].wrench.force.x == 0.0 for w in client.wrenches)
+    assert client.spin_until(lambda: list(client.slips[-1].data) == [0.0] * 6, REPLY_TIMEOUT_S, node)
+    assert node.poll() is None, node.log()
+
+    # (5) Joint states without a wheel joint: ERROR naming it; then good inputs bring the estimate back.
+    client.publish_pose(p)
+    bad = ros.conv.wheel_joint_state(np.zeros(6), np.zeros(6), tau, 13.0)
+    bad.name[4] = "wheel_spare"
+    client.joints_pub.publish(bad)
+    status = client.wait_status(lambda s: "wheel_middle_left" in s["force_estimator: rover"].message, node,
+                                "a joint state ERROR")
+    assert status["force_estimator: rover"].level == ERROR
+    client.publish_joints(tau, 14.0)
+    _assert_wrenches_match(ros, client.wait_wrenches(14.0, node), oracle, tau)
+
+    # (6) SIGINT: a clean exit.
+    _stop(node, signal.SIGINT)
+
+
+def test_stale_inputs_parameters_and_sigterm(ros, client, start_node):
+    g = ros.preset("fsrl")
+    node = start_node("-p", "input_timeout_s:=1.0", "-p", "diagnostics_period_s:=0.2", "-p", "contact_model:=plane")
+    client.wait_for_subscribers(node)
+    flat = client.publish_terrain(ros.terrain.flat(1.5, 1.2, spacing_m=0.05))
+    p = ros.solve_posture(flat, g, 0.5, 0.6, -0.4, contact="plane")
+    client.publish_pose(p)
+    client.publish_joints(np.full(6, 0.02), 3.0)
+    wrenches = client.wait_wrenches(3.0, node)
+    _assert_wrenches_match(ros, wrenches, ros.planar_response(g, p, np.full(6, 0.02), mu_static=MU_STATIC,
+                                                              mu_dynamic=MU_DYNAMIC), np.full(6, 0.02))
+    # No new pose or joint state for longer than input_timeout_s: ERROR, zero wrenches.
+    status = client.wait_status(lambda s: "stale" in s["force_estimator: rover"].message, node, "a stale ERROR")
+    assert status["force_estimator: rover"].level == ros.DiagnosticStatus.ERROR
+    assert client.spin_until(lambda: all(w[-1].wrench.force.z == 0.0 for w in client.wrenches), REPLY_TIMEOUT_S,
+                             node)
+
+    # Parameters: refused with a reason, or taken.
+    for name, value, words in [("mu_dynamic", 0.7, ["mu_dynamic", "mu_static"]),
+                               ("mu_static", 0.0, ["mu_static"]),
+                               ("contact_model", "soft", ["contact_model", "exact", "plane"]),
+                               ("stability_error_margin", 0.5, ["stability_error_margin"]),
+                               ("rate_hz", float("nan"), ["rate_hz"]),
+                               ("geometry", "lsr1", ["read-only"])]:
+        result = client.set_parameter(name, value)
+        assert not result.successful, f"{name}={value!r} was accepted"
+        assert all(w in result.reason for w in words), f"{name}={value!r}: reason {result.reason!r}"
+    assert client.set_parameter("mu_static", 0.8).successful
+    client.publish_pose(p)
+    client.publish_joints(np.full(6, 0.02), 4.0)
+    wrenches = client.wait_wrenches(4.0, node)
+    _assert_wrenches_match(ros, wrenches, ros.planar_response(g, p, np.full(6, 0.02), mu_static=0.8,
+                                                              mu_dynamic=MU_DYNAMIC), np.full(6, 0.02))
+    _stop(node, signal.SIGTERM)
+
+
+def test_invalid_start_value_stops_with_reason(start_node):
+    node = start_node("-p", "mu_dynamic:=0.7")
+    try:
+        code = node.wait(timeout=START_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the node kept running with mu_dynamic > mu_static")
+    assert code == 1
+    log = node.log()
+    assert "mu_dynamic (0.7) must not exceed mu_static (0.6)" in log, log
+    assert "Traceback" not in log, log
