@@ -76,6 +76,10 @@ Unlike the thesis's algorithm (figure 4-1), which lifts a wheel as soon as the s
 negative normal force, a wheel whose own traction would unload it slips first: its traction falls with its load,
 so a wheel cannot lift itself.
 
+:func:`planar_response_one` is the same search for one side in Python floats, and :func:`side_response_kernel` the
+same again in a form numba compiles (:func:`compiled_side_response`), for the closed-loop simulator's compiled
+step; all three give the same answers to the last bit.
+
 Thesis equations 4-2/4-3 (the matrix M and vector X) print ``+F_z^i z_x`` in the third row and omit ``F_z^i``
 from the second; both disagree with 3-28/3-29 and B-1, which this module follows.
 """
@@ -101,6 +105,9 @@ __all__ = [
     "planar_response",
     "SideResponse",
     "planar_response_one",
+    "side_response_kernel",
+    "compiled_side_response",
+    "SIDE_KERNEL_OUTPUTS",
     "lever_arms_m",
 ]
 
@@ -1244,3 +1251,292 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
                  0.0 if w2 == _STICK else (tau2 - radius * f2) / inertia[1],
                  0.0 if w3 == _STICK else (tau3 - radius * f3) / inertia[2])
     return SideResponse((n1, n2, n3), (f1, f2, f3), fx, states, accel, (-rocker_ccw, -bogie_ccw), consistent)
+
+
+# -------------------------------------------------------------------------------------------------- one side, compiled
+def _kernel_tables():
+    """:data:`_PLANS` and :data:`_SPECS` as integer arrays for :func:`side_response_kernel`.
+
+    Returns ``(plans, checks, specs)``: ``plans[k] = (states..., solve id or -1, slip mask)`` (64, 5) in order
+    of preference; ``checks[k, i] = (state, solve id, position)`` (64, 3, 3) per wheel as in ``_PLANS``;
+    ``specs[sid] = (m, rows (3), contact (3), laws (3), sticking flags (3))`` (S, 13), unused places -1.
+    """
+    plans = np.full((len(_PLANS), 5), -1, dtype=np.int64)
+    checks = np.full((len(_PLANS), 3, 3), -1, dtype=np.int64)
+    for k, (_, states, sid, rows, mask) in enumerate(_PLANS):
+        plans[k, :3] = [int(s) for s in states]
+        plans[k, 3] = -1 if sid is None else sid
+        plans[k, 4] = mask
+        for i, s, cid, pos in rows:
+            checks[k, i] = (s, cid, pos)
+    specs = np.full((len(_SPECS), 13), -1, dtype=np.int64)
+    for sid, (rows, contact, laws, sticking) in enumerate(_SPECS):
+        m = len(contact)
+        specs[sid, 0] = m
+        specs[sid, 1:1 + len(rows)] = rows
+        specs[sid, 4:4 + m] = contact
+        specs[sid, 7:7 + m] = laws
+        specs[sid, 10:13] = [1 if i in sticking else 0 for i in range(3)]
+    rank = np.array([_RANK[c] for c in range(len(_STATE_COMBOS))], dtype=np.int64)
+    for arr in (plans, checks, specs, rank):
+        arr.setflags(write=False)
+    return plans, checks, specs, rank
+
+
+_K_PLANS, _K_CHECKS, _K_SPECS, _K_RANK = _kernel_tables()
+#: Length of the tuple returned by :func:`side_response_kernel`.
+SIDE_KERNEL_OUTPUTS = 16
+
+
+def _kernel_solve(sid, cols, r0, stick_rhs, flag, sol):
+    """Solve the system of spec ``sid`` (as ``planar_response_one``'s ``solve``) into ``sol[sid]``; ``flag[sid]``
+    becomes 2 (solved) or 1 (ill-posed). Returns whether it is well posed."""
+    spec = _K_SPECS[sid]
+    m = spec[0]
+    if m == 3:
+        l0, l1, l2 = spec[7], spec[8], spec[9]
+        k00, k10, k20 = cols[0, l0, 0], cols[0, l0, 1], cols[0, l0, 2]
+        k01, k11, k21 = cols[1, l1, 0], cols[1, l1, 1], cols[1, l1, 2]
+        k02, k12, k22 = cols[2, l2, 0], cols[2, l2, 1], cols[2, l2, 2]
+        b0, b1, b2 = r0[0], r0[1], r0[2]
+        for i in range(3):
+            if spec[10 + i] == 1:
+                b0 -= stick_rhs[i, 0]
+                b1 -= stick_rhs[i, 1]
+                b2 -= stick_rhs[i, 2]
+        d0 = k11 * k22 - k12 * k21
+        d1 = k12 * k20 - k10 * k22
+        d2 = k10 * k21 - k11 * k20
+        det = k00 * d0 + k01 * d1 + k02 * d2
+        size = (math.sqrt(k00 * k00 + k10 * k10 + k20 * k20) * math.sqrt(k01 * k01 + k11 * k11 + k21 * k21)
+                * math.sqrt(k02 * k02 + k12 * k12 + k22 * k22))
+        if not abs(det) > 1e-12 * size:
+            flag[sid] = 1
+            return False
+        sol[sid, 0] = (b0 * d0 + k01 * (k12 * b2 - b1 * k22) + k02 * (b1 * k21 - k11 * b2)) / det
+        sol[sid, 1] = (k00 * (b1 * k22 - k12 * b2) + b0 * d1 + k02 * (k10 * b2 - b1 * k20)) / det
+        sol[sid, 2] = (k00 * (k11 * b2 - b1 * k21) + k01 * (b1 * k20 - k10 * b2) + b0 * d2) / det
+    elif m == 2:
+        e0, e1 = spec[1], spec[2]
+        i0, i1 = spec[4], spec[5]
+        l0, l1 = spec[7], spec[8]
+        k00, k10, k01, k11 = cols[i0, l0, e0], cols[i0, l0, e1], cols[i1, l1, e0], cols[i1, l1, e1]
+        b0, b1 = r0[e0], r0[e1]
+        for i in range(3):
+            if spec[10 + i] == 1:
+                b0 -= stick_rhs[i, e0]
+                b1 -= stick_rhs[i, e1]
+        det = k00 * k11 - k01 * k10
+        size = math.sqrt(k00 * k00 + k10 * k10) * math.sqrt(k01 * k01 + k11 * k11)
+        if not abs(det) > 1e-12 * size:
+            flag[sid] = 1
+            return False
+        sol[sid, 0] = (b0 * k11 - k01 * b1) / det
+        sol[sid, 1] = (k00 * b1 - b0 * k10) / det
+    else:
+        i0, l0 = spec[4], spec[7]
+        det = cols[i0, l0, 0]
+        b0 = r0[0]
+        for i in range(3):
+            if spec[10 + i] == 1:
+                b0 -= stick_rhs[i, 0]
+        if not abs(det) > 1e-12 * math.sqrt(det * det):
+            flag[sid] = 1
+            return False
+        sol[sid, 0] = b0 / det
+    flag[sid] = 2
+    return True
+
+
+def _kernel_holds(k, ts, mu_s, mu_d, eps, cols, r0, stick_rhs, flag, sol):
+    """Whether combination ``k`` (in order of preference) is consistent, as ``planar_response_one``'s ``holds``."""
+    sid = _K_PLANS[k, 3]
+    if sid >= 0:
+        if flag[sid] == 0:
+            _kernel_solve(sid, cols, r0, stick_rhs, flag, sol)
+        if flag[sid] == 1:
+            return False
+    for i in range(3):
+        s, cid, pos = _K_CHECKS[k, i, 0], _K_CHECKS[k, i, 1], _K_CHECKS[k, i, 2]
+        if s == _STICK:
+            n = sol[sid, pos]
+            if abs(ts[i]) - mu_s[i] * n > eps or -n > eps:
+                return False
+        elif s == _LIFTED:
+            if flag[cid] == 0:
+                _kernel_solve(cid, cols, r0, stick_rhs, flag, sol)
+            if flag[cid] == 1 or sol[cid, pos] > eps:
+                return False
+        else:
+            n = sol[sid, pos]
+            if s == _SLIP_FORWARD:
+                v = mu_d[i] * n - ts[i]
+            else:
+                v = mu_d[i] * n + ts[i]
+            if -n > eps or v > eps:
+                return False
+    return True
+
+
+def _kernel_violation(k, ts, mu_s, mu_d, cols, r0, stick_rhs, flag, sol):
+    """Total violation of combination ``k``, as ``planar_response_one``'s ``total_violation``."""
+    sid = _K_PLANS[k, 3]
+    if sid >= 0:
+        if flag[sid] == 0:
+            _kernel_solve(sid, cols, r0, stick_rhs, flag, sol)
+        if flag[sid] == 1:
+            return 3e300
+    total = 0.0
+    for i in range(3):
+        s, cid, pos = _K_CHECKS[k, i, 0], _K_CHECKS[k, i, 1], _K_CHECKS[k, i, 2]
+        if s == _LIFTED:
+            if flag[cid] == 0:
+                _kernel_solve(cid, cols, r0, stick_rhs, flag, sol)
+            v = math.inf if flag[cid] == 1 else sol[cid, pos]
+        else:
+            n = sol[sid, pos]
+            if s == _STICK:
+                v = max(abs(ts[i]) - mu_s[i] * n, -n)
+            elif s == _SLIP_FORWARD:
+                v = max(-n, mu_d[i] * n - ts[i])
+            else:
+                v = max(-n, mu_d[i] * n + ts[i])
+        total += min(max(v, 0.0), 1e300)
+    return total
+
+
+def side_response_kernel(p1x, p1z, p2x, p2z, p3x, p3z, a1, a2, a3, qx, qz, rx, rz, radius, tau1, tau2, tau3, fz,
+                         my, ms1, ms2, ms3, md1, md2, md3, i1, i2, i3, hint, rtol):
+    """:func:`planar_response_one` without the checks, in a form that numba compiles (see :func:`compiled`).
+
+    The same equations, search and arithmetic, operation for operation, so the answers are identical to
+    :func:`planar_response_one`'s and :func:`planar_response`'s (the tests compare them bit for bit). The inputs
+    are finite floats (wheel inertias > 0, ``0 <= mu_dynamic <= mu_static`` per wheel); ``hint`` is a state
+    combination index ``16 h_1 + 4 h_2 + h_3`` or -1 for none.
+
+    Returns
+    -------
+    tuple of 16 float
+        ``N_1..N_3``, ``T_1..T_3``, ``force_x_n``, the three states (as floats), the three angular
+        accelerations, the two unbalanced moments and 1.0 when consistent (0.0 otherwise).
+    """
+    s1, s2, s3 = math.sin(a1), math.sin(a2), math.sin(a3)
+    c1, c2, c3 = math.cos(a1), math.cos(a2), math.cos(a3)
+    u1x, u1z, u2x, u2z, u3x, u3z = p1x - qx, p1z - qz, p2x - qx, p2z - qz, p3x - qx, p3z - qz
+    wx, wz = rx - qx, rz - qz
+    length = max(max(max(math.sqrt(u1x * u1x + u1z * u1z), math.sqrt(u2x * u2x + u2z * u2z)),
+                     math.sqrt(u3x * u3x + u3z * u3z)), math.sqrt(wx * wx + wz * wz))
+    ns1, ns2, ns3 = -s1, -s2, -s3
+    ts = np.empty(3)
+    ts[0], ts[1], ts[2] = tau1 / radius, tau2 / radius, tau3 / radius
+    mu_s = np.empty(3)
+    mu_s[0], mu_s[1], mu_s[2] = ms1, ms2, ms3
+    mu_d = np.empty(3)
+    mu_d[0], mu_d[1], mu_d[2] = md1, md2, md3
+    eps = rtol * max(max(max(abs(fz), abs(my) / max(length, _TINY)), max(max(abs(ts[0]), abs(ts[1])), abs(ts[2]))),
+                     _TINY)
+    kn = np.empty((3, 3))
+    kt = np.empty((3, 3))
+    kn[0, 0], kn[0, 1], kn[0, 2] = c1, wz * ns1 + (u1x * c1 - u1z * ns1), 0.0
+    kn[1, 0], kn[1, 1], kn[1, 2] = c2, wz * ns2, u2x * c2 - u2z * ns2
+    kn[2, 0], kn[2, 1], kn[2, 2] = c3, wz * ns3, u3x * c3 - u3z * ns3
+    kt[0, 0], kt[0, 1], kt[0, 2] = s1, wz * c1 + (u1x * s1 - u1z * c1), 0.0
+    kt[1, 0], kt[1, 1], kt[1, 2] = s2, wz * c2, u2x * s2 - u2z * c2
+    kt[2, 0], kt[2, 1], kt[2, 2] = s3, wz * c3, u3x * s3 - u3z * c3
+    r0 = np.empty(3)
+    r0[0], r0[1], r0[2] = -fz, my - wx * fz, 0.0
+    stick_rhs = np.empty((3, 3))
+    cols = np.empty((3, 4, 3))                             # wheel, law (stick, slip+, slip-, no traction), row
+    for i in range(3):
+        for e in range(3):
+            stick_rhs[i, e] = kt[i, e] * ts[i]
+            g = mu_d[i] * kt[i, e]
+            cols[i, _STICK, e] = kn[i, e]
+            cols[i, _SLIP_FORWARD, e] = kn[i, e] + g
+            cols[i, _SLIP_BACKWARD, e] = kn[i, e] - g
+            cols[i, _LIFTED, e] = kn[i, e]
+    forbidden = 0
+    margin = eps * 1.000001
+    bound = (1.0 + md1) * margin
+    forbidden |= 2 if ts[0] > bound else 1 if ts[0] < -bound else 0
+    bound = (1.0 + md2) * margin
+    forbidden |= 8 if ts[1] > bound else 4 if ts[1] < -bound else 0
+    bound = (1.0 + md3) * margin
+    forbidden |= 32 if ts[2] > bound else 16 if ts[2] < -bound else 0
+    nspec = _K_SPECS.shape[0]
+    flag = np.zeros(nspec, dtype=np.int64)
+    sol = np.zeros((nspec, 3))
+
+    nplan = _K_PLANS.shape[0]
+    first = _K_RANK[hint] if hint >= 0 else 0
+    chosen = -1
+    last = nplan
+    if first > 0:
+        if not (_K_PLANS[first, 4] & forbidden) and _kernel_holds(first, ts, mu_s, mu_d, eps, cols, r0, stick_rhs,
+                                                                  flag, sol):
+            chosen, last = first, first
+    if _kernel_holds(0, ts, mu_s, mu_d, eps, cols, r0, stick_rhs, flag, sol):
+        chosen = 0
+    else:
+        for k in range(1, last):
+            if k != first and not (_K_PLANS[k, 4] & forbidden) and _kernel_holds(k, ts, mu_s, mu_d, eps, cols, r0,
+                                                                                 stick_rhs, flag, sol):
+                chosen = k
+                break
+    consistent = chosen >= 0
+    if not consistent:
+        best = math.inf
+        for k in range(nplan):
+            total = _kernel_violation(k, ts, mu_s, mu_d, cols, r0, stick_rhs, flag, sol)
+            if total < best:
+                best, chosen = total, k
+
+    sid = _K_PLANS[chosen, 3]
+    n1 = n2 = n3 = 0.0
+    if sid >= 0 and flag[sid] == 2:
+        if _K_CHECKS[chosen, 0, 0] != _LIFTED:
+            n1 = sol[sid, _K_CHECKS[chosen, 0, 2]]
+        if _K_CHECKS[chosen, 1, 0] != _LIFTED:
+            n2 = sol[sid, _K_CHECKS[chosen, 1, 2]]
+        if _K_CHECKS[chosen, 2, 0] != _LIFTED:
+            n3 = sol[sid, _K_CHECKS[chosen, 2, 2]]
+    w1, w2, w3 = _K_PLANS[chosen, 0], _K_PLANS[chosen, 1], _K_PLANS[chosen, 2]
+    f1 = ts[0] if w1 == _STICK else md1 * n1 if w1 == _SLIP_FORWARD else -md1 * n1 if w1 == _SLIP_BACKWARD else 0.0
+    f2 = ts[1] if w2 == _STICK else md2 * n2 if w2 == _SLIP_FORWARD else -md2 * n2 if w2 == _SLIP_BACKWARD else 0.0
+    f3 = ts[2] if w3 == _STICK else md3 * n3 if w3 == _SLIP_FORWARD else -md3 * n3 if w3 == _SLIP_BACKWARD else 0.0
+    f1x, f1z = f1 * c1 + n1 * ns1, f1 * s1 + n1 * c1
+    f2x, f2z = f2 * c2 + n2 * ns2, f2 * s2 + n2 * c2
+    f3x, f3z = f3 * c3 + n3 * ns3, f3 * s3 + n3 * c3
+    fx = -(f1x + f2x + f3x)
+    rocker_ccw = (u1x * f1z - u1z * f1x) + (wx * fz - wz * fx) - my
+    bogie_ccw = (u2x * f2z - u2z * f2x) + (u3x * f3z - u3z * f3x)
+    acc1 = 0.0 if w1 == _STICK else (tau1 - radius * f1) / i1
+    acc2 = 0.0 if w2 == _STICK else (tau2 - radius * f2) / i2
+    acc3 = 0.0 if w3 == _STICK else (tau3 - radius * f3) / i3
+    return (n1, n2, n3, f1, f2, f3, fx, float(w1), float(w2), float(w3), acc1, acc2, acc3, -rocker_ccw, -bogie_ccw,
+            1.0 if consistent else 0.0)
+
+
+_KERNEL_FUNCTIONS = ("_kernel_solve", "_kernel_holds", "_kernel_violation", "side_response_kernel")
+_compiled_state: dict = {}
+
+
+def compiled_side_response():
+    """The numba-compiled :func:`side_response_kernel`, or None when numba is not installed.
+
+    The first call in a process imports numba and compiles the kernel and its helpers, or loads them from
+    numba's on-disk cache (``__pycache__`` beside this file, invalidated when the file changes); later calls
+    return the same dispatcher. Compiled code can call it (e.g. the closed-loop simulator's step).
+    """
+    if "kernel" not in _compiled_state:
+        try:
+            import numba
+        except ImportError:
+            _compiled_state["kernel"] = None
+        else:
+            namespace = globals()
+            for name in _KERNEL_FUNCTIONS:                 # callees first: the callers look them up when compiled
+                if not hasattr(namespace[name], "py_func"):
+                    namespace[name] = numba.njit(cache=True, nogil=True)(namespace[name])
+            _compiled_state["kernel"] = namespace["side_response_kernel"]
+    return _compiled_state["kernel"]

@@ -132,12 +132,15 @@ def as_wheel_array(
     ControllerError
         If the shape is wrong or a value is non-finite.
     """
-    try:
-        array = np.array(values, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ControllerError(
-            f"{what} must be {size} real numbers, or (..., {size}) for a batch, got {values!r}"
-        ) from error
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        array = values.copy()
+    else:
+        try:
+            array = np.array(values, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise ControllerError(
+                f"{what} must be {size} real numbers, or (..., {size}) for a batch, got {values!r}"
+            ) from error
     if batch_shape is not None:
         expected = tuple(batch_shape) + (size,)
         if array.shape != expected:
@@ -147,9 +150,18 @@ def as_wheel_array(
         raise ControllerError(
             f"{what} must have shape ({size},) or (..., {size}) for a batch of rovers, got shape {array.shape}"
         )
-    if not np.isfinite(array).all():
+    if not _all_finite(array):
         raise ControllerError(f"{what} must be finite, got {_non_finite_text(array)}")
     return array
+
+
+def _all_finite(array: np.ndarray) -> bool:
+    """Whether every value of a float array is finite; cheap for the few values of one rover (a finite sum of
+    the values proves it; a NaN or an infinity makes the sum non-finite)."""
+    if array.size > 64:
+        return bool(np.isfinite(array).all())
+    values = array.ravel().tolist()
+    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
 def as_wheel_vector(values: ArrayLike, what: str, size: int = WHEEL_COUNT) -> np.ndarray:
@@ -278,6 +290,9 @@ def check_period_s(dt_s: float) -> float:
     return float(dt_s)
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _read_only(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
@@ -316,6 +331,8 @@ class WheelMeasurements:
     suspension_angles_rad: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self._checked_quickly():
+            return
         speeds = as_wheel_array(self.wheel_speeds_rad_s, "wheel_speeds_rad_s")
         batch = speeds.shape[:-1]
         object.__setattr__(self, "wheel_speeds_rad_s", _read_only(speeds))
@@ -337,6 +354,22 @@ class WheelMeasurements:
                 like="the batch of wheel_speeds_rad_s",
             )
             object.__setattr__(self, "suspension_angles_rad", _read_only(angles))
+
+    def _checked_quickly(self) -> bool:
+        """The checks of ``__post_init__`` for the common case of a simulator or a node (float64 arrays of the
+        same shape with a few finite values, a float time, no suspension angles), done cheaply; False to leave
+        any other case, and every error message, to the general checks."""
+        speeds, desired, time_s = self.wheel_speeds_rad_s, self.desired_speeds_rad_s, self.time_s
+        if not (type(speeds) is np.ndarray and type(desired) is np.ndarray and speeds.dtype is _FLOAT64
+                and desired.dtype is _FLOAT64 and type(time_s) is float and self.suspension_angles_rad is None
+                and speeds.ndim > 0 and speeds.shape[-1] == WHEEL_COUNT and desired.shape == speeds.shape
+                and speeds.size <= 8 * WHEEL_COUNT):
+            return False
+        if not math.isfinite(sum(speeds.ravel().tolist()) + sum(desired.ravel().tolist()) + time_s):
+            return False                        # a non-finite value (or a sum that overflows): checked in full
+        object.__setattr__(self, "wheel_speeds_rad_s", _read_only(speeds.copy()))
+        object.__setattr__(self, "desired_speeds_rad_s", _read_only(desired.copy()))
+        return True
 
     @property
     def batch_shape(self) -> tuple[int, ...]:

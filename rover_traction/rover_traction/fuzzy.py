@@ -569,6 +569,112 @@ def _infer(measured: np.ndarray, desired: np.ndarray, params: FuzzyParams, index
     )
 
 
+@functools.lru_cache(maxsize=8)
+def _scalar_rules(rules: tuple[FuzzyRule, ...]) -> tuple[tuple[tuple[tuple[int, ...], tuple[int, ...]], ...], ...]:
+    """A rule set for :func:`_one_rover_changes`, indexed by the first condition of each rule.
+
+    Entry ``i`` (a membership of one side, ``wheel * 5 + state``) lists, in rule order, the rules whose first
+    condition is ``i``: their other conditions (membership indices) and the CPDFs they command
+    (``wheel * 7 + command``).
+    """
+    index = _compiled(rules)
+    count, sets = index.rule_count, index.sources.size // index.sources_per_set
+    commanded: list[list[int]] = [[] for _ in range(count)]
+    for j in range(index.sources_per_set):
+        for k in range(sets):
+            r = int(index.sources[j * sets + k])
+            if r != count:
+                commanded[r].append(k)
+    by_first: list[list] = [[] for _ in range(len(SIDE_WHEEL_NAMES) * len(MEASUREMENT_SET_NAMES))]
+    for r in range(count):
+        conditions = [int(index.conditions[c * count + r]) for c in range(index.condition_count)]
+        others = tuple(c for c in conditions[1:] if c != conditions[0])    # a repeated condition changes no minimum
+        by_first[conditions[0]].append((others, tuple(sorted(commanded[r]))))
+    return tuple(tuple(entry) for entry in by_first)
+
+
+def _one_rover_changes(measured: list, desired: list, omega_0: float, spacing: float, rules) -> list:
+    """The six torque changes of :func:`_infer` for one rover, in Python floats, identical to the array path's.
+
+    The memberships, the minima over a rule's conditions, the maxima over the rules commanding a CPDF and the
+    centroid are the array path's operations in its order, restricted to the terms that are not zero: a rule
+    with a zero membership has strength 0, which cannot raise a maximum of memberships, and a zero area adds
+    nothing to numpy's left-to-right sums (of fewer than eight terms) of the centroid.
+    """
+    centres, midpoints = _centre_lists(spacing)
+    changes = []
+    for side in range(2):
+        # Memberships: at most two neighbours are not zero (the others are exactly 0 by the same formulas).
+        memberships = [0.0] * 15
+        fired = []
+        for wheel in range(3):
+            x = (measured[3 * side + wheel] - desired[3 * side + wheel]) / omega_0
+            base = 5 * wheel
+            if x <= -1.0:
+                sb = -1.0 - x
+                sb = sb if sb >= 0.0 else 0.0
+                sl = 1.0 - abs(x - -1.0)
+                pair = (base, sb if sb <= 1.0 else 1.0, base + 1, 0.0 if 0.0 >= sl else sl)
+            elif x <= 0.0:
+                sl = 1.0 - abs(x - -1.0)
+                zr = 1.0 - abs(x - 0.0)
+                pair = (base + 1, 0.0 if 0.0 >= sl else sl, base + 2, 0.0 if 0.0 >= zr else zr)
+            elif x <= 1.0:
+                zr = 1.0 - abs(x - 0.0)
+                fa = 1.0 - abs(x - 1.0)
+                pair = (base + 2, 0.0 if 0.0 >= zr else zr, base + 3, 0.0 if 0.0 >= fa else fa)
+            else:
+                fa = 1.0 - abs(x - 1.0)
+                sf = x - 1.0
+                sf = sf if sf >= 0.0 else 0.0
+                pair = (base + 3, 0.0 if 0.0 >= fa else fa, base + 4, sf if sf <= 1.0 else 1.0)
+            i, a, j, b = pair
+            memberships[i] = a
+            memberships[j] = b
+            if a != 0.0:
+                fired.append(i)
+            if b != 0.0:
+                fired.append(j)
+        heights = [0.0] * 21
+        for i in fired:
+            value = memberships[i]
+            for others, commanded in rules[i]:
+                strength = value
+                for c in others:
+                    other = memberships[c]
+                    if other < strength:
+                        strength = other
+                if strength != 0.0:
+                    for k in commanded:
+                        if strength > heights[k]:
+                            heights[k] = strength
+        for base in (0, 7, 14):
+            area = moment = lost = lost_moment = 0.0
+            previous = 0.0
+            for k, height in enumerate(heights[base:base + 7]):
+                if height != 0.0:
+                    a = spacing * height * (2.0 - height)
+                    area += a
+                    moment += centres[k] * a
+                    if previous != 0.0:
+                        low = previous if previous <= height else height
+                        low = low if low <= 0.5 else 0.5
+                        o = spacing * low * (1.0 - low)
+                        lost += o
+                        lost_moment += midpoints[k - 1] * o
+                previous = height
+            area -= lost
+            changes.append((moment - lost_moment) / area if area > 0.0 else 0.0)
+    return changes
+
+
+@functools.lru_cache(maxsize=32)
+def _centre_lists(spacing: float) -> tuple[list, list]:
+    """:func:`_centres` of the seven CPDFs as Python lists."""
+    centres, midpoints = _centres(len(COMMAND_SET_NAMES), spacing)
+    return centres.tolist(), midpoints.tolist()
+
+
 class FuzzyTractionController(TractionController):
     """Fuzzy logic traction controller (integral action on the wheel torques).
 
@@ -597,8 +703,25 @@ class FuzzyTractionController(TractionController):
             raise ControllerError(f"FuzzyTractionController needs FuzzyParams, got {type(params).__name__}")
         super().__init__()
         self.params = params
-        self.last_inference: FuzzyInference | None = None
+        self._inference: FuzzyInference | None = None
+        self._inputs: tuple[np.ndarray, np.ndarray] | None = None
         self._rules = _compiled(THESIS_RULES)
+        self._scalar_rules = _scalar_rules(THESIS_RULES)
+        # One rover with number-valued parameters takes the scalar path of step().
+        self._scalar_params = all(
+            isinstance(getattr(params, name), float) for name in ("tau_0_nm", "omega_0_rad_s", "max_torque_nm")
+        )
+
+    @property
+    def last_inference(self) -> FuzzyInference | None:
+        """Inference of the last step (None before the first step after a reset), for diagnostics.
+
+        After a step of the scalar path it is evaluated when first read, by the batch path on the same
+        measurements (the same numbers).
+        """
+        if self._inference is None and self._inputs is not None:
+            self._inference = _infer(*self._inputs, self.params, self._rules)
+        return self._inference
 
     def reset(self, initial_torques_nm: ArrayLike) -> None:
         """Continue from ``initial_torques_nm`` (clipped to ``+-max_torque_nm``): next output = initial + delta.
@@ -607,20 +730,36 @@ class FuzzyTractionController(TractionController):
         """
         limit = self.params.max_torque_nm
         self.torques_nm = np.clip(self._validated_reset(initial_torques_nm), -limit, limit)
-        self.last_inference = None
+        self._inference = self._inputs = None
 
     def step(self, measurements: WheelMeasurements, dt_s: float) -> np.ndarray:
         """Add one fuzzy torque change per wheel and saturate; ``dt_s`` is checked, not used.
 
         Returns the torques, N m, with the shape of the measurements' wheel arrays.
+
+        One rover (shape (6,) or (1, 6)) with number-valued parameters is computed in Python floats, the same
+        operations in the same order as the batch path (so the same torques to the last bit), at a fraction of
+        its cost on so small an array.
         """
         _, fresh = self._start_step(measurements, dt_s)
+        speeds, desired = measurements.wheel_speeds_rad_s, measurements.desired_speeds_rad_s
         if fresh:
-            self.torques_nm = np.zeros(measurements.wheel_speeds_rad_s.shape)
-        inference = _infer(
-            measurements.wheel_speeds_rad_s, measurements.desired_speeds_rad_s, self.params, self._rules
-        )
-        limit = self.params.max_torque_nm
+            self.torques_nm = np.zeros(speeds.shape)
+        p = self.params
+        limit = p.max_torque_nm
+        if self._scalar_params and speeds.size == WHEEL_COUNT:
+            changes = _one_rover_changes(speeds.ravel().tolist(), desired.ravel().tolist(), p.omega_0_rad_s,
+                                         p.tau_0_nm, self._scalar_rules)
+            low = -limit
+            torques = []
+            for torque, change in zip(self.torques_nm.ravel().tolist(), changes):
+                value = torque + change
+                value = value if value >= low else low
+                torques.append(value if value <= limit else limit)
+            self.torques_nm = np.array(torques).reshape(speeds.shape)
+            self._inference, self._inputs = None, (speeds, desired)
+            return self.torques_nm.copy()
+        inference = _infer(speeds, desired, p, self._rules)
         self.torques_nm = np.minimum(np.maximum(self.torques_nm + inference.torque_changes_nm, -limit), limit)
-        self.last_inference = inference
+        self._inference, self._inputs = inference, None
         return self.torques_nm.copy()

@@ -167,6 +167,10 @@ class PIController(TractionController):
         self.params = params
         self.integral_nm = np.zeros(WHEEL_COUNT)
         self._pending_torques_nm: np.ndarray | None = None
+        # One rover with number-valued parameters takes the scalar path of step().
+        self._scalar_params = all(
+            isinstance(getattr(params, name), float) for name in ("kp_nm_s_per_rad", "ki_nm_per_rad", "max_torque_nm")
+        ) and isinstance(params.effective_tracking_time_s, float)
 
     def reset(self, initial_torques_nm: ArrayLike) -> None:
         """Make the next output equal ``initial_torques_nm`` (clipped to ``+-max_torque_nm``).
@@ -183,12 +187,18 @@ class PIController(TractionController):
         """Advance one period; see the module notes for the discretisation.
 
         Returns the torques, N m, with the shape of the measurements' wheel arrays.
+
+        One rover (shape (6,) or (1, 6)) with number-valued parameters is computed in Python floats, the same
+        operations in the same order as the batch path (so the same torques to the last bit).
         """
         dt, fresh = self._start_step(measurements, dt_s)
         if fresh:
             self.integral_nm = np.zeros(measurements.wheel_speeds_rad_s.shape)
         p = self.params
         limit = p.max_torque_nm
+        one_rover = measurements.wheel_speeds_rad_s.size == WHEEL_COUNT
+        if one_rover and self._scalar_params and self._pending_torques_nm is None:
+            return self._step_one(measurements, dt)
         error = measurements.desired_speeds_rad_s - measurements.wheel_speeds_rad_s
         proportional = p.kp_nm_s_per_rad * error
         if self._pending_torques_nm is not None:
@@ -212,3 +222,39 @@ class PIController(TractionController):
             self.integral_nm = candidate + gain * (output - unsaturated)
         self.torques_nm = output
         return output.copy()
+
+    def _step_one(self, measurements: WheelMeasurements, dt: float) -> np.ndarray:
+        """:meth:`step` after the first one for one rover and number-valued gains, in Python floats."""
+        p = self.params
+        kp, ki, limit, mode = p.kp_nm_s_per_rad, p.ki_nm_per_rad, p.max_torque_nm, p.anti_windup
+        low = -limit
+        gain = 0.0
+        if mode == "back_calculation":
+            gain = dt / p.effective_tracking_time_s
+            gain = gain if gain <= 1.0 else 1.0
+        shape = measurements.wheel_speeds_rad_s.shape
+        integrals, outputs = [], []
+        for measured, desired, integral in zip(measurements.wheel_speeds_rad_s.ravel().tolist(),
+                                               measurements.desired_speeds_rad_s.ravel().tolist(),
+                                               self.integral_nm.ravel().tolist()):
+            error = desired - measured
+            proportional = kp * error
+            candidate = integral + ki * error * dt
+            unsaturated = proportional + candidate
+            output = unsaturated if unsaturated >= low else low
+            output = output if output <= limit else limit
+            if mode == "none":
+                integral = candidate
+            elif mode == "conditional":
+                if not ((unsaturated > limit and error > 0.0) or (unsaturated < low and error < 0.0)):
+                    integral = candidate
+                output = proportional + integral
+                output = output if output >= low else low
+                output = output if output <= limit else limit
+            else:
+                integral = candidate + gain * (output - unsaturated)
+            integrals.append(integral)
+            outputs.append(output)
+        self.integral_nm = np.array(integrals).reshape(shape)
+        self.torques_nm = np.array(outputs).reshape(shape)
+        return self.torques_nm.copy()

@@ -24,6 +24,15 @@ Each control period:
 5. **Sensors.** Tachometers (noise, quantisation, sample-and-hold at their rate); potentiometers and the
    accelerometer are recorded in the trace.
 
+Speed. With numba (a requirement of the project) a control period is compiled code that steps the trials one by
+one (the contacts by :func:`rover_model.planar.side_response_kernel`), about 10 us per trial; without it, or with
+the environment variable ``ROVER_SIM_COMPILED=0``, numpy steps them as a batch (about 3 ms per period whatever the
+batch size). The two do the same operations in the same order and give the same results to the last bit, which
+matters: on the step of ``step_then_slope`` a relative change of 1e-16 in the friction moves the trial's end by
+seconds. The first simulator of a process compiles the step (about 10 s) or loads it from numba's cache in
+``__pycache__`` (about 1 s, numba's import included). Path tables are kept for the last few task objects and
+start ranges, so simulators built again for the same task and seed (another controller, a reset run) reuse them.
+
 Outcomes: ``REACHED`` the goal distance, ``STALLED`` (no progress for ``stall_time_s``), ``SLID_BACK`` (behind
 the start by ``slide_back_m``), ``TIPPED`` (force-angle margin <= 0), ``TIMEOUT``, ``NO_POSTURE`` (the path
 leaves the terrain or the linkage's range). Many trials run in lockstep as one batch; each trial's friction,
@@ -33,15 +42,20 @@ start and motor constants are randomised around nominal (seeded, deterministic).
 from __future__ import annotations
 
 import enum
+import hashlib
 import math
+import os
+import weakref
 from dataclasses import dataclass, field, fields, replace
+from time import perf_counter
 
 import numpy as np
 
 from rover_model.errors import RoverModelError
 from rover_model.geometry import RoverGeometry
+from rover_model import planar
 from rover_model.kinematics import quaternion_xyzw, solve_posture_batch
-from rover_model.planar import PlanarSide, WheelState, planar_response
+from rover_model.planar import CONSISTENCY_RTOL, PlanarSide, WheelState, planar_response
 from rover_model.stability import stability_margin
 from rover_model.statics import side_loads
 from rover_traction.controller import WheelMeasurements
@@ -52,6 +66,9 @@ __all__ = ["Outcome", "Task", "SensorParams", "Randomisation", "TrialResults", "
 
 #: Rotor inertia of the Portescap 23 mm motor assumed here, kg m^2 (not given in the thesis).
 ROTOR_INERTIA_KGM2 = 1.5e-7
+#: Whether simulators step with the compiled control period when numba is installed (False: the numpy batch);
+#: ``ROVER_SIM_COMPILED=0`` in the environment sets it to False.
+_COMPILED_STEP = os.environ.get("ROVER_SIM_COMPILED", "1") != "0"
 
 
 class Outcome(enum.IntEnum):
@@ -213,6 +230,13 @@ class _PathTable:
     body_ds: np.ndarray           # (S, 3) its derivative along s
     body_ds2: np.ndarray          # (S, 3) its second derivative along s, 1/m
     rotation: np.ndarray          # (S, 3, 3) body-to-map rotation
+    rows: np.ndarray              # (S, _T_WIDTH) what the compiled step reads, one row per s (layout: _T_*)
+
+
+# Columns of _PathTable.rows.
+_T_OK, _T_POINTS, _T_ANGLES, _T_BOGIE, _T_ROCKER, _T_FZ, _T_MY, _T_FX, _T_GAIN, _T_MARGIN = 0, 1, 13, 19, 23, 27, 29, \
+    31, 32, 38
+_T_WIDTH = 39
 
 
 def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
@@ -240,14 +264,54 @@ def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
     tangent = np.cos(alpha)[..., None] * xpp[:, None] + np.sin(alpha)[..., None] * zpp[:, None]
     gain = np.einsum("skj,skj->sk", dc, tangent)
     sides = loads.sides
-    return _PathTable(s=s, ok=ok, points=np.array(sides.contact_points_m), angles=np.array(sides.contact_angles_rad),
-                      bogie=np.array(sides.bogie_pivot_m), rocker=np.array(sides.rocker_pivot_m),
-                      fz=loads.force_z_n, my=loads.moment_y_nm, fx_in=loads.input_force_n[:, 0], gain=gain,
-                      margin=np.asarray(stab.force_angle_margin), suspension=sub.suspension_angles_rad,
-                      pitch=sub.pitch_rad, body=sub.body_position_m,
-                      body_ds=np.gradient(sub.body_position_m, ds, axis=0),
-                      body_ds2=np.gradient(np.gradient(sub.body_position_m, ds, axis=0), ds, axis=0),
-                      rotation=sub.rotation)
+    parts = dict(s=s, ok=ok, points=np.array(sides.contact_points_m), angles=np.array(sides.contact_angles_rad),
+                 bogie=np.array(sides.bogie_pivot_m), rocker=np.array(sides.rocker_pivot_m),
+                 fz=np.array(loads.force_z_n), my=np.array(loads.moment_y_nm),
+                 fx_in=np.array(loads.input_force_n[:, 0]),
+                 gain=gain, margin=np.array(stab.force_angle_margin), suspension=np.array(sub.suspension_angles_rad),
+                 pitch=np.array(sub.pitch_rad), body=np.array(sub.body_position_m),
+                 body_ds=np.gradient(sub.body_position_m, ds, axis=0),
+                 body_ds2=np.gradient(np.gradient(sub.body_position_m, ds, axis=0), ds, axis=0),
+                 rotation=np.array(sub.rotation))
+    n = s.size
+    rows = np.concatenate([ok[:, None].astype(float), parts["points"].reshape(n, 12), parts["angles"].reshape(n, 6),
+                           parts["bogie"].reshape(n, 4), parts["rocker"].reshape(n, 4), parts["fz"].reshape(n, 2),
+                           parts["my"].reshape(n, 2), parts["fx_in"][:, None], gain, parts["margin"][:, None]], axis=1)
+    for arr in (*parts.values(), rows):
+        arr.setflags(write=False)                 # tables are shared between simulators of the same task
+    return _PathTable(rows=rows, **parts)
+
+
+#: Path tables of recent tasks: id(task) -> (weak reference to the task, {(s_lo, s_hi, ds): _PathTable}).
+_TABLE_CACHE: dict = {}
+_TABLE_CACHE_TASKS = 8
+_TABLE_CACHE_RANGES = 4
+
+
+def _cached_path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
+    """:func:`_path_table`, reused for the same task object and range (simulators built again for another
+    controller, or by a node restarting a run).
+
+    Tasks are frozen and their terrains' heights read-only, so a table stays valid for as long as its task lives;
+    entries are keyed by the task's identity (checked through a weak reference, dropped with the task).
+    """
+    key = id(task)
+    entry = _TABLE_CACHE.get(key)
+    if entry is None or entry[0]() is not task:
+        def forget(ref, key=key):
+            if _TABLE_CACHE.get(key, (None,))[0] is ref:
+                del _TABLE_CACHE[key]
+        entry = (weakref.ref(task, forget), {})
+        _TABLE_CACHE[key] = entry
+        while len(_TABLE_CACHE) > _TABLE_CACHE_TASKS:
+            del _TABLE_CACHE[next(iter(_TABLE_CACHE))]
+    tables = entry[1]
+    span = (float(s_lo), float(s_hi), float(ds))
+    if span not in tables:
+        if len(tables) >= _TABLE_CACHE_RANGES:
+            del tables[next(iter(tables))]
+        tables[span] = _path_table(task, *span)
+    return tables[span]
 
 
 def _interp(table: _PathTable, s: np.ndarray):
@@ -264,6 +328,261 @@ def _interp(table: _PathTable, s: np.ndarray):
         return a + ww * (b - a)
 
     return ok, lerp
+
+
+# ---------------------------------------------------------------------------------------------------- compiled step
+# The state of RoverSimulator lives in two arrays with one row per trial, which the compiled step updates in place
+# and the numpy step reads and writes column by column; the public attributes are copies of their columns.
+# Floats (_F_*): scalars, then blocks of six wheels.
+(_F_S, _F_V, _F_ACC, _F_ENERGY, _F_SLIP_SUM, _F_SLIP_MAX, _F_RATIO_MAX, _F_STEPS, _F_PROGRESS_S, _F_PROGRESS_T,
+ _F_T_END, _F_ODOMETRY, _F_MARGIN) = range(13)
+_F_OMEGA, _F_ANGLE, _F_TAU, _F_COMMAND, _F_NORMAL, _F_TRACTION, _F_KIN_SLIP, _F_HELD = range(13, 61, 6)
+_F_WIDTH = 61
+# Integers (_I_*).
+_I_DONE, _I_OUTCOME, _I_OK, _I_STATES, _I_SLIPPING = 0, 1, 2, 3, 9
+_I_WIDTH = 15
+# Per-trial constants (_P_*): friction, start offset, motor constants per wheel.
+_P_MU_S, _P_MU_D, _P_START, _P_K_OUT, _P_TAU_C, _P_VISC = 0, 1, 2, 3, 9, 15
+_P_WIDTH = 21
+# Per-wheel constants (rows of the (4, 6) array): current limit, rated speed, winding resistance, inertia.
+_W_I_MAX, _W_OMEGA_MAX, _W_RESISTANCE, _W_INERTIA = range(4)
+# Constants the compiled step reads as globals.
+_REACHED, _STALLED, _SLID_BACK, _TIPPED, _TIMEOUT, _NO_POSTURE = (int(o) for o in Outcome)
+_STICK, _LIFTED = int(WheelState.STICK), int(WheelState.LIFTED)
+_FLOAT_MAX = float(np.finfo(float).max)
+_HELPERS = ("_np_sign", "_np_nan_to_num", "_np_clip")
+_NO_NOISE = np.zeros((0, 6))
+
+
+def _np_sign(x):
+    """``np.sign`` of a float."""
+    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0 if x == 0.0 else x
+
+
+def _np_nan_to_num(x):
+    """``np.nan_to_num`` of a float."""
+    return 0.0 if x != x else _FLOAT_MAX if x > _FLOAT_MAX else -_FLOAT_MAX if x < -_FLOAT_MAX else x
+
+
+def _np_clip(x, lo, hi):
+    """``np.clip`` of a float (no NaN here)."""
+    m = x if x > lo else lo
+    return m if m < hi else hi
+
+
+def _advance_kernel_source(token):
+    """The compiled control period of :class:`RoverSimulator` (``token`` identifies the planar kernel it calls, so
+    numba's cache of this function is rebuilt when ``rover_model.planar`` changes)."""
+
+    def advance_kernel(f, st, p, w, rows, command, s_first, s_second, dt, r, mass, now, goal_m, slide_back_m,
+                       stall_s, timeout, rtol):
+        """One control period of every trial, in place: the numpy step of ``RoverSimulator._advance_numpy``
+        operation for operation (same association of every sum), per trial."""
+        if token == "":
+            return
+        n = f.shape[0]
+        n_rows = rows.shape[0]
+        tau = np.empty(6)
+        current = np.empty(6)
+        mu_eff = np.empty(6)
+        gain = np.empty(6)
+        out_n = np.empty(6)
+        out_t = np.empty(6)
+        spin = np.empty(6)
+        new_states = np.empty(6, dtype=np.int64)
+        for k in range(n):
+            act = st[k, _I_DONE] == 0
+            s = f[k, _F_S]
+            v = f[k, _F_V]
+            # Path table at s (_interp).
+            x = (s - s_first) / (s_second - s_first)
+            i = np.int64(math.floor(x))
+            i = 0 if i < 0 else n_rows - 2 if i > n_rows - 2 else i
+            wt = _np_clip(x - i, 0.0, 1.0)
+            ok = (x >= 0) and (x <= n_rows - 1) and rows[i, _T_OK] != 0.0 and rows[i + 1, _T_OK] != 0.0
+            a, b = rows[i], rows[i + 1]
+            row = k if command.shape[0] > 1 else 0
+            # Motors.
+            for j in range(6):
+                cmd = command[row, j] if act else 0.0
+                om = f[k, _F_OMEGA + j]
+                envelope = _np_clip(1.0 - abs(om) / w[_W_OMEGA_MAX, j], 0.0, 1.0) if cmd * om > 0.0 else 1.0
+                i_max = w[_W_I_MAX, j]
+                cur = _np_clip(cmd / p[k, _P_K_OUT + j], -i_max * envelope, i_max * envelope)
+                current[j] = cur
+                friction = p[k, _P_TAU_C + j] * _np_sign(om) if abs(om) > 1e-6 else 0.0
+                tau[j] = p[k, _P_K_OUT + j] * cur - p[k, _P_VISC + j] * om - friction
+                f[k, _F_COMMAND + j] = cmd
+                mu_eff[j] = p[k, _P_MU_D] if st[k, _I_SLIPPING + j] != 0 else p[k, _P_MU_S]
+                gain[j] = a[_T_GAIN + j] + wt * (b[_T_GAIN + j] - a[_T_GAIN + j])
+            # Contacts, side by side.
+            body_fx = 0.0
+            for side in range(2):
+                pt = _T_POINTS + 6 * side
+                an = _T_ANGLES + 3 * side
+                bo = _T_BOGIE + 2 * side
+                ro = _T_ROCKER + 2 * side
+                j0 = 3 * side
+                hint = 16 * st[k, _I_STATES + j0] + 4 * st[k, _I_STATES + j0 + 1] + st[k, _I_STATES + j0 + 2]
+                res = planar.side_response_kernel(
+                    a[pt] + wt * (b[pt] - a[pt]), a[pt + 1] + wt * (b[pt + 1] - a[pt + 1]),
+                    a[pt + 2] + wt * (b[pt + 2] - a[pt + 2]), a[pt + 3] + wt * (b[pt + 3] - a[pt + 3]),
+                    a[pt + 4] + wt * (b[pt + 4] - a[pt + 4]), a[pt + 5] + wt * (b[pt + 5] - a[pt + 5]),
+                    a[an] + wt * (b[an] - a[an]), a[an + 1] + wt * (b[an + 1] - a[an + 1]),
+                    a[an + 2] + wt * (b[an + 2] - a[an + 2]),
+                    a[bo] + wt * (b[bo] - a[bo]), a[bo + 1] + wt * (b[bo + 1] - a[bo + 1]),
+                    a[ro] + wt * (b[ro] - a[ro]), a[ro + 1] + wt * (b[ro + 1] - a[ro + 1]), r,
+                    tau[j0], tau[j0 + 1], tau[j0 + 2],
+                    a[_T_FZ + side] + wt * (b[_T_FZ + side] - a[_T_FZ + side]),
+                    a[_T_MY + side] + wt * (b[_T_MY + side] - a[_T_MY + side]),
+                    mu_eff[j0], mu_eff[j0 + 1], mu_eff[j0 + 2], p[k, _P_MU_D], p[k, _P_MU_D], p[k, _P_MU_D],
+                    w[_W_INERTIA, j0], w[_W_INERTIA, j0 + 1], w[_W_INERTIA, j0 + 2], hint, rtol)
+                for q in range(3):
+                    out_n[j0 + q] = res[q]
+                    out_t[j0 + q] = res[3 + q]
+                    new_states[j0 + q] = np.int64(res[7 + q])
+                    spin[j0 + q] = _np_nan_to_num(res[10 + q])
+                body_fx = res[6] if side == 0 else body_fx + res[6]
+            # Body and wheel motion.
+            force = (a[_T_FX] + wt * (b[_T_FX] - a[_T_FX])) - body_fx
+            at_rest = abs(v) < 1e-6
+            hold = 0.0
+            damping = 0.0
+            for j in range(6):
+                stick = new_states[j] == _STICK
+                h = p[k, _P_TAU_C + j] * abs(gain[j]) if stick else 0.0
+                d = p[k, _P_VISC + j] * gain[j] * gain[j] if stick else 0.0
+                hold = h if j == 0 else hold + h
+                damping = d if j == 0 else damping + d
+            hold = hold / r
+            damping = damping / (r * r)
+            drive = force - _np_sign(force) * hold if at_rest else force
+            acc = 0.0 if (at_rest and abs(force) <= hold) else drive / (mass + damping * dt)
+            if not (ok and act):
+                acc = 0.0
+            v_new = v + acc * dt if act else v
+            held_sum = 0.0
+            energy = 0.0
+            slip_sum = 0.0
+            slip_max = 0.0
+            ratio_max = 0.0
+            for j in range(6):
+                stick = new_states[j] == _STICK
+                om = f[k, _F_OMEGA + j]
+                rim = gain[j] * v_new / r
+                om_new = rim if stick else om + spin[j] * dt
+                crossed = (not stick) and (_np_sign(om_new - rim) != _np_sign(om - gain[j] * v / r))
+                if crossed:
+                    om_new = rim
+                st[k, _I_SLIPPING + j] = 1 if ((not stick) and (not crossed) and new_states[j] != _LIFTED) else 0
+                if act:
+                    om = om_new
+                    f[k, _F_ANGLE + j] = f[k, _F_ANGLE + j] + om * dt
+                f[k, _F_OMEGA + j] = om
+                held = f[k, _F_HELD + j]
+                held_sum = held if j == 0 else held_sum + held
+                # Measures.
+                ground = gain[j] * v_new
+                wr = om * r
+                denom = max(max(abs(wr), abs(ground)), 1e-9)
+                ks = _np_clip(abs(wr - ground) / denom, 0.0, 1.0)
+                if abs(wr) + abs(ground) < 1e-6:
+                    ks = 0.0
+                tr = abs(out_t[j]) / (mu_eff[j] * out_n[j]) if (stick and out_n[j] > 0) else 0.0
+                e = w[_W_RESISTANCE, j] * (current[j] * current[j])
+                energy = e if j == 0 else energy + e
+                slip_sum = ks if j == 0 else slip_sum + ks
+                slip_max = ks if j == 0 else max(slip_max, ks)
+                ratio_max = tr if j == 0 else max(ratio_max, tr)
+                f[k, _F_KIN_SLIP + j] = ks
+                f[k, _F_TAU + j] = tau[j]
+                f[k, _F_NORMAL + j] = out_n[j]
+                f[k, _F_TRACTION + j] = out_t[j]
+                st[k, _I_STATES + j] = new_states[j]
+            if act:
+                f[k, _F_ODOMETRY] = f[k, _F_ODOMETRY] + r * (held_sum / 6.0) * dt
+                s = s + v_new * dt
+                f[k, _F_ENERGY] = f[k, _F_ENERGY] + energy * dt
+                f[k, _F_SLIP_SUM] = f[k, _F_SLIP_SUM] + slip_sum / 6.0
+                f[k, _F_SLIP_MAX] = max(f[k, _F_SLIP_MAX], slip_max)
+                f[k, _F_RATIO_MAX] = max(f[k, _F_RATIO_MAX], ratio_max)
+                f[k, _F_STEPS] = f[k, _F_STEPS] + 1.0
+            f[k, _F_S] = s
+            f[k, _F_V] = v_new
+            f[k, _F_ACC] = acc
+            st[k, _I_OK] = 1 if ok else 0
+            # Outcomes.
+            if s > f[k, _F_PROGRESS_S] + 1e-3:
+                f[k, _F_PROGRESS_S] = s
+                f[k, _F_PROGRESS_T] = now
+            margin = a[_T_MARGIN] + wt * (b[_T_MARGIN] - a[_T_MARGIN])
+            f[k, _F_MARGIN] = margin
+            if act:
+                s0 = p[k, _P_START]
+                kind = -1
+                if not ok:
+                    kind = _NO_POSTURE
+                elif margin <= 0.0:
+                    kind = _TIPPED
+                elif s - s0 >= goal_m:
+                    kind = _REACHED
+                elif s - s0 <= -slide_back_m:
+                    kind = _SLID_BACK
+                elif now - f[k, _F_PROGRESS_T] >= stall_s:
+                    kind = _STALLED
+                elif timeout:
+                    kind = _TIMEOUT
+                if kind >= 0:
+                    st[k, _I_OUTCOME] = kind
+                    st[k, _I_DONE] = 1
+                    f[k, _F_T_END] = now
+
+    return advance_kernel
+
+
+def _sample_kernel(f, noise, sd, step):
+    """The tachometer sample of :meth:`RoverSimulator.sample_tachometers` in place (``noise`` (n, 6) or empty for
+    none; ``step`` 0 for no quantisation): ``np.round`` is ``np.rint``, half to even."""
+    for k in range(f.shape[0]):
+        for j in range(6):
+            value = f[k, _F_OMEGA + j]
+            if noise.shape[0] > 0:
+                value = value + sd * noise[k, j]
+            if step > 0:
+                value = np.rint(value / step) * step
+            f[k, _F_HELD + j] = value
+
+
+_kernel_state: dict = {}
+
+
+def _compiled_advance():
+    """The numba-compiled control period (cached on disk by numba; compiled or loaded once per process), or None
+    when numba is not installed. Sets ``_kernel_state["load_s"]`` to the seconds the first call took."""
+    if "kernel" not in _kernel_state:
+        start = perf_counter()
+        kernel = None
+        if planar.compiled_side_response() is not None:
+            import numba
+            with open(planar.__file__, "rb") as source:
+                token = hashlib.sha256(source.read()).hexdigest()
+            namespace = globals()
+            for name in _HELPERS:                          # before the step, which looks them up when compiled
+                if not hasattr(namespace[name], "py_func"):
+                    namespace[name] = numba.njit(cache=True, nogil=True, inline="always")(namespace[name])
+            kernel = numba.njit(cache=True, nogil=True)(_advance_kernel_source(token))
+            # Compile (or load) now, for the argument types RoverSimulator passes, with no trial to step.
+            rows = np.zeros((2, _T_WIDTH))
+            rows.setflags(write=False)
+            kernel(np.zeros((0, _F_WIDTH)), np.zeros((0, _I_WIDTH), dtype=np.int64), np.zeros((0, _P_WIDTH)),
+                   np.zeros((4, 6)), rows, np.zeros((1, 6)), 0.0, 1.0, 0.01, 0.05, 1.0, 0.01, 1.0, 0.02, 8.0, False,
+                   CONSISTENCY_RTOL)
+            sample = numba.njit(cache=True, nogil=True)(_sample_kernel)
+            sample(np.zeros((0, _F_WIDTH)), np.zeros((0, 6)), 0.01, 0.005)
+            _kernel_state["sample"] = sample
+        _kernel_state["kernel"] = kernel
+        _kernel_state["load_s"] = perf_counter() - start
+    return _kernel_state["kernel"]
 
 
 # ---------------------------------------------------------------------------------------------------- simulator
@@ -323,11 +642,33 @@ class Readings:
     outcome: np.ndarray
 
 
+class _Column:
+    """A public state array of :class:`RoverSimulator`: one column (or block of six) of its state store, read as
+    a copy (so a value kept from one period does not change with the next), assigned in place."""
+
+    def __init__(self, store: str, start: int, width: int | None, dtype, doc: str) -> None:
+        self.store, self.dtype, self.__doc__ = store, dtype, doc
+        self.index = start if width is None else slice(start, start + width)
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        return getattr(obj, self.store)[:, self.index].astype(self.dtype)
+
+    def __set__(self, obj, value) -> None:
+        getattr(obj, self.store)[:, self.index] = value
+
+
 class RoverSimulator:
     """The closed-loop simulator's plant: motors, contacts, body and wheel motion, sensors, for n trials at once.
 
     This is the one stateful object of the module; :func:`simulate` drives it with a controller, the ROS sim node
     with the torque commands it receives.  One :meth:`advance` is one control period.
+
+    With numba installed a control period is compiled code (:func:`rover_model.planar.side_response_kernel` for
+    the contacts) that steps the trials one by one; without it, numpy steps them as a batch
+    (:func:`rover_model.planar.planar_response`). Both do the same arithmetic in the same order and give the same
+    results to the last bit. The state arrays (``s``, ``omega``, ``states``, ...) read as copies.
 
     Parameters
     ----------
@@ -351,6 +692,26 @@ class RoverSimulator:
     RoverModelError
         For invalid arguments, or when no posture exists anywhere along the path.
     """
+
+    s = _Column("_f", _F_S, None, float, "Path abscissa of each trial (n,), m.")
+    v = _Column("_f", _F_V, None, float, "Speed along the path (n,), m/s.")
+    acc = _Column("_f", _F_ACC, None, float, "Acceleration along the path at the last step (n,), m/s^2.")
+    energy_j = _Column("_f", _F_ENERGY, None, float, "Winding energy so far (n,), J.")
+    t_end = _Column("_f", _F_T_END, None, float, "Time each trial ended (the time limit while running) (n,), s.")
+    odometry_distance_m = _Column("_f", _F_ODOMETRY, None, float, "Odometry distance along the heading (n,), m.")
+    stability_margin = _Column("_f", _F_MARGIN, None, float, "Force-angle stability margin at the last step (n,).")
+    omega = _Column("_f", _F_OMEGA, 6, float, "True wheel speeds (n, 6), rad/s.")
+    wheel_angle = _Column("_f", _F_ANGLE, 6, float, "Wheel rotation angles since the start (n, 6), rad.")
+    tau_out = _Column("_f", _F_TAU, 6, float, "Motor output torques at the last step (n, 6), N m.")
+    command = _Column("_f", _F_COMMAND, 6, float, "Commanded torques at the last step (zero once ended) (n, 6), N m.")
+    normal = _Column("_f", _F_NORMAL, 6, float, "Normal forces at the last step (n, 6), N.")
+    traction = _Column("_f", _F_TRACTION, 6, float, "Traction forces at the last step (n, 6), N.")
+    kinematic_slip = _Column("_f", _F_KIN_SLIP, 6, float, "Kinematic wheel slip at the last step (n, 6).")
+    done = _Column("_i", _I_DONE, None, bool, "Trials that have ended (n,).")
+    outcome = _Column("_i", _I_OUTCOME, None, np.int64, ":class:`Outcome` of each trial (TIMEOUT while running) (n,).")
+    ok = _Column("_i", _I_OK, None, bool, "Whether the path table had a posture at the last step (n,).")
+    states = _Column("_i", _I_STATES, 6, np.int8, ":class:`~rover_model.planar.WheelState` at the last step (n, 6).")
+    slipping = _Column("_i", _I_SLIPPING, 6, bool, "Wheels slipping at the dynamic friction (n, 6).")
 
     def __init__(self, task: Task, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
                  sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
@@ -388,10 +749,20 @@ class RoverSimulator:
         self._inertia = wheel_inertia_kgm2(task.geometry, m)
         s0 = self.start_offset_m
         s_lo = min(-task.slide_back_m - 0.02, float(s0.min()) - 0.02)
-        self._table = _path_table(task, s_lo, task.goal_distance_m + float(s0.max()) + 0.02, path_step_m)
+        self._table = _cached_path_table(task, s_lo, task.goal_distance_m + float(s0.max()) + 0.02, path_step_m)
         self._start_body_m = _interp(self._table, s0)[1](self._table.body)
         self.initial_torques_nm = np.broadcast_to(
             _holding_torques(task) if hold_start else np.zeros(6), (n, 6)).copy()
+        # What the compiled step reads: per-trial and per-wheel constants.
+        self._p = np.concatenate([self.mu_static[:, None], self.mu_dynamic[:, None], s0[:, None], self._k_out,
+                                  self._tau_c, self._visc], axis=1)
+        self._w = np.stack([self._i_max, self._omega_max, self._resistance, self._inertia])
+        self._kernel = _compiled_advance() if _COMPILED_STEP else None
+        self._kernel_constants = tuple(float(x) for x in (
+            self._table.s[0], self._table.s[1], self.dt_s, task.geometry.wheel_radius_m, task.geometry.total_mass_kg,
+            task.goal_distance_m, task.slide_back_m, task.stall_time_s, task.time_limit_s))
+        self._f = np.zeros((n, _F_WIDTH))
+        self._i = np.zeros((n, _I_WIDTH), dtype=np.int64)
         self._reset_state()
 
     # ------------------------------------------------------------------ state
@@ -403,31 +774,15 @@ class RoverSimulator:
         self._rng.standard_normal((n, 6))
         self._aux_rng = np.random.default_rng([self.seed, 1])
         self.step_count = 0
-        self.s = self.start_offset_m.copy()
-        self.v = np.zeros(n)
-        self.acc = np.zeros(n)
-        self.omega = np.zeros((n, 6))
-        self.wheel_angle = np.zeros((n, 6))
-        self.slipping = np.zeros((n, 6), dtype=bool)
-        self.done = np.zeros(n, dtype=bool)
-        self.outcome = np.full(n, Outcome.TIMEOUT, dtype=np.int64)
-        self.t_end = np.full(n, self.task.time_limit_s)
-        self.energy_j = np.zeros(n)
-        self._slip_sum = np.zeros(n)
-        self._slip_max = np.zeros(n)
-        self._ratio_max = np.zeros(n)
-        self._steps_alive = np.zeros(n)
-        self._last_progress_s = self.s.copy()
-        self._last_progress_t = np.zeros(n)
-        self._held = np.zeros((n, 6))
+        f, st = self._f, self._i
+        f[:] = 0.0
+        st[:] = 0
+        f[:, _F_S] = self.start_offset_m
+        f[:, _F_PROGRESS_S] = self.start_offset_m
+        f[:, _F_T_END] = self.task.time_limit_s
+        st[:, _I_OUTCOME] = Outcome.TIMEOUT
+        st[:, _I_OK] = 1
         self._next_sample = 0.0
-        self.odometry_distance_m = np.zeros(n)
-        self.tau_out = np.zeros((n, 6))
-        self.command = np.zeros((n, 6))
-        self.normal = np.zeros((n, 6))
-        self.traction = np.zeros((n, 6))
-        self.states = np.zeros((n, 6), dtype=np.int64)
-        self.ok = np.ones(n, dtype=bool)
 
     def reset(self) -> None:
         """Put every trial back at its start, at rest, with the same randomisation and noise sequence."""
@@ -441,7 +796,7 @@ class RoverSimulator:
     @property
     def finished(self) -> bool:
         """Whether every trial has ended."""
-        return bool(self.done.all())
+        return bool(self._i[0, _I_DONE] if self.n_trials == 1 else self._i[:, _I_DONE].all())
 
     # ------------------------------------------------------------------ sensors
     def sample_tachometers(self) -> np.ndarray:
@@ -449,27 +804,34 @@ class RoverSimulator:
         quantisation), held in between.  Call once per control period, before :meth:`advance`."""
         sensors, time = self.sensors, self.time_s
         if time + 1e-12 >= self._next_sample:
-            meas = self.omega.copy()
-            if self.randomisation.sensor_noise and sensors.tach_noise_sd_rad_s > 0:
-                meas = meas + sensors.tach_noise_sd_rad_s * self._rng.standard_normal(meas.shape)
-            if sensors.tach_resolution_rad_s > 0:
-                meas = np.round(meas / sensors.tach_resolution_rad_s) * sensors.tach_resolution_rad_s
-            self._held = meas
+            noisy = self.randomisation.sensor_noise and sensors.tach_noise_sd_rad_s > 0
+            sd, step = float(sensors.tach_noise_sd_rad_s), float(sensors.tach_resolution_rad_s)
+            if self._kernel is not None:
+                noise = self._rng.standard_normal((self.n_trials, 6)) if noisy else _NO_NOISE
+                _kernel_state["sample"](self._f, noise, sd, step if step > 0 else 0.0)
+            else:
+                meas = self._f[:, _F_OMEGA:_F_OMEGA + 6].copy()
+                if noisy:
+                    meas = meas + sd * self._rng.standard_normal(meas.shape)
+                if step > 0:
+                    meas = np.round(meas / step) * step
+                self._f[:, _F_HELD:_F_HELD + 6] = meas
             self._next_sample += 1.0 / sensors.tach_rate_hz
-        return self._held
+        return self._f[:, _F_HELD:_F_HELD + 6].copy()
 
     def readings(self) -> Readings:
         """Every sensor and the ground truth now (the tachometers as last sampled); draws potentiometer and
         accelerometer noise."""
         n, task, table = self.n_trials, self.task, self._table
-        ok, lerp = _interp(table, self.s)
+        s, v, held = self.s, self.v, self._f[:, _F_HELD:_F_HELD + 6].copy()
+        ok, lerp = _interp(table, s)
         body = lerp(table.body)
         body_ds = lerp(table.body_ds)
         rotation = lerp(table.rotation)
         u, _, vt = np.linalg.svd(rotation)                    # re-orthonormalise the interpolated rotation
         rotation = u @ vt
-        velocity = body_ds * self.v[:, None]
-        accel = body_ds * self.acc[:, None] + lerp(table.body_ds2) * (self.v ** 2)[:, None]
+        velocity = body_ds * v[:, None]
+        accel = body_ds * self.acc[:, None] + lerp(table.body_ds2) * (v ** 2)[:, None]
         specific = accel + np.array([0.0, 0.0, task.gravity_m_s2])
         body_accel = np.einsum("nji,nj->ni", rotation, specific)
         sd = self.sensors
@@ -478,13 +840,13 @@ class RoverSimulator:
         c, sn = math.cos(task.heading_rad), math.sin(task.heading_rad)
         odo = self._start_body_m + self.odometry_distance_m[:, None] * np.array([c, sn, 0.0])
         r = task.geometry.wheel_radius_m
-        return Readings(time_s=self.time_s, wheel_speeds_rad_s=self._held.copy(),
-                        wheel_positions_rad=self.wheel_angle.copy(), wheel_efforts_nm=self.tau_out.copy(),
+        return Readings(time_s=self.time_s, wheel_speeds_rad_s=held,
+                        wheel_positions_rad=self.wheel_angle, wheel_efforts_nm=self.tau_out,
                         suspension_angles_rad=pots, acceleration_m_s2=body_accel, odometry_position_m=odo,
-                        odometry_speed_m_s=r * self._held.mean(-1), heading_rad=float(task.heading_rad),
+                        odometry_speed_m_s=r * held.mean(-1), heading_rad=float(task.heading_rad),
                         body_position_m=body, body_quaternion_xyzw=quaternion_xyzw(rotation),
-                        body_velocity_m_s=velocity, distance_m=self.s - self.start_offset_m,
-                        done=self.done.copy(), outcome=self.outcome.copy())
+                        body_velocity_m_s=velocity, distance_m=s - self.start_offset_m,
+                        done=self.done, outcome=self.outcome)
 
     # ------------------------------------------------------------------ dynamics
     def advance(self, command_torques_nm) -> None:
@@ -500,13 +862,27 @@ class RoverSimulator:
         RoverModelError
             If the commands are not finite or of the wrong shape.
         """
-        n, dt, task = self.n_trials, self.dt_s, self.task
-        command = np.asarray(command_torques_nm, dtype=float)
+        n = self.n_trials
+        command = np.array(command_torques_nm, dtype=float)
         if command.shape not in ((6,), (n, 6)):
             raise RoverModelError(f"command torques must have shape (6,) or ({n}, 6); got {command.shape}")
-        if not np.all(np.isfinite(command)):
+        finite = math.isfinite(sum(command.ravel().tolist())) if command.size <= 60 else False
+        if not finite and not np.all(np.isfinite(command)):
             raise RoverModelError("command torques must be finite")
-        command = np.broadcast_to(command, (n, 6))
+        if self._kernel is None:
+            self._advance_numpy(np.broadcast_to(command, (n, 6)))
+        else:
+            now = self.step_count * self.dt_s + self.dt_s
+            s_first, s_second, dt, r, mass, goal, slide_back, stall, time_limit = self._kernel_constants
+            self._kernel(self._f, self._i, self._p, self._w, self._table.rows, command.reshape(-1, 6), s_first,
+                         s_second, dt, r, mass, now, goal, slide_back, stall, now >= time_limit - 1e-9,
+                         CONSISTENCY_RTOL)
+        self.step_count += 1
+
+    def _advance_numpy(self, command: np.ndarray) -> None:
+        """One control period of every trial as a numpy batch (the reference of the compiled step)."""
+        n, dt, task = self.n_trials, self.dt_s, self.task
+        f, st = self._f, self._i
         g = task.geometry
         r = g.wheel_radius_m
         mass = g.total_mass_kg
@@ -559,8 +935,9 @@ class RoverSimulator:
         omega_new = np.where(crossed, rim, omega_new)
         self.slipping = (~stick & ~crossed) & (states != WheelState.LIFTED)
         omega = np.where(act[:, None], omega_new, omega)
+        held = f[:, _F_HELD:_F_HELD + 6]
         self.wheel_angle = np.where(act[:, None], self.wheel_angle + omega * dt, self.wheel_angle)
-        self.odometry_distance_m = np.where(act, self.odometry_distance_m + r * self._held.mean(-1) * dt,
+        self.odometry_distance_m = np.where(act, self.odometry_distance_m + r * held.mean(-1) * dt,
                                             self.odometry_distance_m)
         s = np.where(act, s + v_new * dt, s)
         v = v_new
@@ -571,21 +948,20 @@ class RoverSimulator:
             kin_slip = np.clip(np.abs(omega * r - ground) / denom, 0.0, 1.0)
             kin_slip = np.where(np.abs(omega * r) + np.abs(ground) < 1e-6, 0.0, kin_slip)
             tr = np.where(stick & (normal > 0), np.abs(traction) / (mu_s_eff.reshape(n, 6) * normal), 0.0)
-        self.energy_j += np.where(act, np.sum(self._resistance * current ** 2, -1) * dt, 0.0)
-        self._slip_sum += np.where(act, kin_slip.mean(-1), 0.0)
-        self._slip_max = np.where(act, np.maximum(self._slip_max, kin_slip.max(-1)), self._slip_max)
-        self._ratio_max = np.where(act, np.maximum(self._ratio_max, tr.max(-1)), self._ratio_max)
-        self._steps_alive += act
+        f[:, _F_ENERGY] += np.where(act, np.sum(self._resistance * current ** 2, -1) * dt, 0.0)
+        f[:, _F_SLIP_SUM] += np.where(act, kin_slip.mean(-1), 0.0)
+        f[:, _F_SLIP_MAX] = np.where(act, np.maximum(f[:, _F_SLIP_MAX], kin_slip.max(-1)), f[:, _F_SLIP_MAX])
+        f[:, _F_RATIO_MAX] = np.where(act, np.maximum(f[:, _F_RATIO_MAX], tr.max(-1)), f[:, _F_RATIO_MAX])
+        f[:, _F_STEPS] += act
         self.omega, self.v, self.s, self.acc = omega, v, s, acc
         self.tau_out, self.command, self.normal, self.traction, self.states = tau_out, command, normal, traction, states
         self.kinematic_slip = kin_slip
         self.ok = ok
         # Outcomes.
-        self.step_count += 1
         now = time + dt
-        progressed = s > self._last_progress_s + 1e-3
-        self._last_progress_s = np.where(progressed, s, self._last_progress_s)
-        self._last_progress_t = np.where(progressed, now, self._last_progress_t)
+        progressed = s > f[:, _F_PROGRESS_S] + 1e-3
+        f[:, _F_PROGRESS_S] = np.where(progressed, s, f[:, _F_PROGRESS_S])
+        f[:, _F_PROGRESS_T] = np.where(progressed, now, f[:, _F_PROGRESS_T])
         margin = lerp(table.margin)
         s0 = self.start_offset_m
         ends = [
@@ -593,23 +969,25 @@ class RoverSimulator:
             (margin <= 0.0, Outcome.TIPPED),
             (s - s0 >= task.goal_distance_m, Outcome.REACHED),
             (s - s0 <= -task.slide_back_m, Outcome.SLID_BACK),
-            (now - self._last_progress_t >= task.stall_time_s, Outcome.STALLED),
+            (now - f[:, _F_PROGRESS_T] >= task.stall_time_s, Outcome.STALLED),
             (np.full(n, now >= task.time_limit_s - 1e-9), Outcome.TIMEOUT),
         ]
+        done = ~act
         for cond, kind in ends:
-            new = act & cond & ~self.done
-            self.outcome[new] = kind
-            self.t_end[new] = now
-            self.done |= new
+            new = act & cond & ~done
+            st[new, _I_OUTCOME] = kind
+            f[new, _F_T_END] = now
+            done |= new
+        self.done = done
         self.stability_margin = margin
 
     def results(self) -> TrialResults:
         """Per-trial results so far."""
-        return TrialResults(outcome=self.outcome.copy(), time_s=self.t_end.copy(),
-                            distance_m=self.s - self.start_offset_m,
-                            mean_slip=self._slip_sum / np.maximum(self._steps_alive, 1),
-                            max_slip=self._slip_max.copy(), max_traction_ratio=self._ratio_max.copy(),
-                            energy_j=self.energy_j.copy(), mu_static=self.mu_static, mu_dynamic=self.mu_dynamic)
+        f = self._f
+        return TrialResults(outcome=self.outcome, time_s=self.t_end, distance_m=self.s - self.start_offset_m,
+                            mean_slip=f[:, _F_SLIP_SUM] / np.maximum(f[:, _F_STEPS], 1),
+                            max_slip=f[:, _F_SLIP_MAX].copy(), max_traction_ratio=f[:, _F_RATIO_MAX].copy(),
+                            energy_j=self.energy_j, mu_static=self.mu_static, mu_dynamic=self.mu_dynamic)
 
 
 # ---------------------------------------------------------------------------------------------------- simulation
@@ -661,7 +1039,7 @@ def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, contro
             break
         time = sim.time_s
         held = sim.sample_tachometers()
-        alive0 = not sim.done[0]
+        alive0 = not sim._i[0, _I_DONE]
         command = np.asarray(controller.step(WheelMeasurements(held, omega_d, time_s=time), dt), dtype=float)
         sim.advance(command)
         steps = step + 1

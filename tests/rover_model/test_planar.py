@@ -575,3 +575,25 @@ def test_scalar_path_accepts_numpy_inputs_and_per_wheel_friction():
     c = planar_response_one(**GOOD, hint=(WheelState.LIFTED,) * 3)
     assert a == b == c
     assert all(type(v) is float for v in a.normal_forces_n)
+
+
+# ---------------------------------------------------------------------------------------------------- compiled kernel
+@pytest.mark.parametrize("seed, n, torque_scale, mu_s, mu_d", SCALAR_CASES)
+def test_compiled_kernel_equals_planar_response_bit_for_bit(seed, n, torque_scale, mu_s, mu_d):
+    from rover_model.planar import CONSISTENCY_RTOL, SIDE_KERNEL_OUTPUTS, compiled_side_response
+    kernel = compiled_side_response()
+    assert kernel is not None, "numba is a requirement of the project"
+    side, tau, fz, my = random_response_case(seed, n, torque_scale=torque_scale)
+    inertia = [0.02, 0.03, 0.025]
+    ref = planar_response(side, tau, fz, my, mu_static=mu_s, mu_dynamic=mu_d, wheel_inertia_kgm2=inertia)
+    ms, md = np.broadcast_to(mu_s, 3).tolist(), np.broadcast_to(mu_d, 3).tolist()
+    rng = np.random.default_rng(seed + 2000)
+    expected = np.concatenate([ref.normal_forces_n, ref.traction_forces_n, ref.body_force_x_n[:, None],
+                               ref.wheel_states.astype(float), ref.wheel_angular_acceleration_rad_s2,
+                               ref.unbalanced_moment_nm, ref.consistent[:, None].astype(float)], axis=1)
+    assert expected.shape[1] == SIDE_KERNEL_OUTPUTS
+    st = ref.wheel_states.astype(int)
+    for hints in (np.full(n, -1), 16 * st[:, 0] + 4 * st[:, 1] + st[:, 2], rng.integers(0, 64, n)):
+        got = np.array([kernel(*np.concatenate([np.ravel(a) for a in one_side_arguments(side, tau, fz, my, k)]),
+                               *ms, *md, *inertia, int(hints[k]), CONSISTENCY_RTOL) for k in range(n)])
+        np.testing.assert_array_equal(got, expected)

@@ -97,3 +97,107 @@ def test_wheel_inertia_includes_the_rotor_through_the_gear_head():
     inertia = wheel_inertia_kgm2(task.geometry, task.motors)
     g = task.geometry
     assert np.all(inertia > 0.5 * g.mass.wheel_mass_kg * g.wheel_radius_m ** 2 * 100)
+
+
+# ---------------------------------------------------------------------------------------------------- compiled step
+from rover_traction import simulation as simulation_module  # noqa: E402
+
+TRIAL_FIELDS = ("outcome", "time_s", "distance_m", "mean_slip", "max_slip", "max_traction_ratio", "energy_j")
+STATE_FIELDS = ("s", "v", "acc", "omega", "wheel_angle", "tau_out", "command", "normal", "traction", "states",
+                "kinematic_slip", "stability_margin", "slipping", "done", "outcome", "t_end", "energy_j", "ok",
+                "odometry_distance_m")
+
+
+def _run(monkeypatch, compiled: bool, task, controller: str, n: int, seed: int, trace: bool = False):
+    monkeypatch.setattr(simulation_module, "_COMPILED_STEP", compiled)
+    return simulate(task, make_controller(controller), n_trials=n, seed=seed, trace=trace)
+
+
+def test_numba_compiles_the_step():
+    assert simulation_module._compiled_advance() is not None
+
+
+@pytest.mark.parametrize("controller", ["fuzzy", "pi"])
+@pytest.mark.parametrize("name, seed, time_limit_s", [("flat", 3, 4.0), ("slope18", 4, 4.0),
+                                                      ("step_then_slope", 5, 8.0), ("mars", 6, 3.0)])
+def test_compiled_step_gives_the_numpy_batch_results(monkeypatch, name, seed, time_limit_s, controller):
+    """The compiled per-trial step and the numpy batch step do the same arithmetic: the same results."""
+    task = make_task(name, time_limit_s=time_limit_s)
+    n = 1 if name == "step_then_slope" else 2
+    ref = _run(monkeypatch, False, task, controller, n, seed, trace=True)
+    out = _run(monkeypatch, True, task, controller, n, seed, trace=True)
+    assert out.steps == ref.steps
+    for f in TRIAL_FIELDS:
+        expected, got = getattr(ref.trials, f), getattr(out.trials, f)
+        if f in ("outcome", "time_s"):
+            np.testing.assert_array_equal(got, expected, err_msg=f)
+        else:
+            assert_allclose(got, expected, rtol=1e-9, atol=0.0, err_msg=f)
+    for f in ("position_m", "wheel_speeds_rad_s", "normal_forces_n", "wheel_states", "acceleration_m_s2"):
+        assert_allclose(getattr(out.trace, f), getattr(ref.trace, f), rtol=1e-9, atol=1e-12, err_msg=f)
+    if name == "step_then_slope":
+        # The step is climbed or stalled at depending on the last bit: this case only agrees when the two paths
+        # agree exactly (a relative change of 4e-16 in the friction moves the end by seconds).
+        assert ref.steps > 400
+
+
+def test_compiled_and_numpy_simulators_agree_attribute_by_attribute(monkeypatch):
+    task = make_task("slope18", time_limit_s=2.0)
+    sims = []
+    for compiled in (False, True):
+        monkeypatch.setattr(simulation_module, "_COMPILED_STEP", compiled)
+        sims.append(simulation_module.RoverSimulator(task, n_trials=3, seed=8))
+    assert sims[0]._kernel is None and sims[1]._kernel is not None
+    rng = np.random.default_rng(0)
+    for k in range(120):
+        held = [sim.sample_tachometers() for sim in sims]
+        np.testing.assert_array_equal(held[0], held[1])
+        command = rng.uniform(-0.8, 0.8, (3, 6)) if k % 3 else rng.uniform(-0.8, 0.8, 6)
+        for sim in sims:
+            sim.advance(command)
+        for f in STATE_FIELDS:
+            a, b = getattr(sims[0], f), getattr(sims[1], f)
+            assert a.dtype == b.dtype and a.shape == b.shape, f
+            np.testing.assert_array_equal(a, b, err_msg=f"{f} at step {k}")
+    ra, rb = sims[0].readings(), sims[1].readings()
+    for f in ("wheel_speeds_rad_s", "body_position_m", "suspension_angles_rad", "acceleration_m_s2", "distance_m"):
+        np.testing.assert_array_equal(getattr(ra, f), getattr(rb, f), err_msg=f)
+
+
+def test_simulator_state_reads_as_copies_and_assigns_in_place():
+    sim = simulation_module.RoverSimulator(make_task("flat", time_limit_s=2.0), n_trials=2, seed=1)
+    assert sim.omega.shape == (2, 6) and sim.states.dtype == np.int8 and sim.done.dtype == bool
+    before = sim.s
+    sim.sample_tachometers()
+    sim.advance(np.full(6, 0.3))
+    kept = sim.omega
+    sim.sample_tachometers()
+    sim.advance(np.full(6, 0.3))
+    assert np.array_equal(before, sim.start_offset_m)                 # a copy kept from before is unchanged
+    assert not np.array_equal(kept, sim.omega)
+    moved = sim.s + 0.01
+    sim.s = moved
+    np.testing.assert_array_equal(sim.s, moved)
+    sim.reset()
+    assert np.array_equal(sim.s, sim.start_offset_m) and sim.step_count == 0 and not sim.done.any()
+    with pytest.raises(RoverModelError, match="finite"):
+        sim.advance([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(RoverModelError, match="shape"):
+        sim.advance(np.zeros((3, 6)))
+
+
+def test_path_tables_are_reused_for_the_same_task_and_range():
+    task = make_task("flat", time_limit_s=2.0)
+    a = simulation_module.RoverSimulator(task, n_trials=1, seed=3)
+    b = simulation_module.RoverSimulator(task, n_trials=1, seed=3)
+    c = simulation_module.RoverSimulator(task, n_trials=1, seed=4)                  # another start offset
+    other = simulation_module.RoverSimulator(make_task("flat", time_limit_s=2.0), n_trials=1, seed=3)
+    assert a._table is b._table
+    assert c._table is not a._table and other._table is not a._table
+    assert not a._table.rows.flags.writeable
+    np.testing.assert_array_equal(other._table.rows, a._table.rows)
+    key = id(task)
+    del a, b, c, task
+    import gc
+    gc.collect()
+    assert key not in simulation_module._TABLE_CACHE
