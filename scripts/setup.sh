@@ -8,12 +8,13 @@
 #      site-packages lists the package roots, so source edits take effect at once;
 #   4. the colcon workspace ros_ws/ built with the venv's colcon
 #      (--symlink-install), which gives the ament index and the `ros2 run`
-#      layout install/<pkg>/lib/<pkg>/<executable>.
+#      layout install/<pkg>/lib/<pkg>/<executable>;
+#   5. the simulator's compiled control period (numba) built into numba's cache.
 #
-# Steps 2 and 4 are skipped when their stamp file holds the hash of the same
+# Steps 2, 4 and 5 are skipped when their stamp file holds the hash of the same
 # inputs (requirements.txt and the interpreter for step 2; the package manifests,
-# setup files, Python package folders and data files for step 4), so a second run
-# takes well under a second.
+# setup files, Python package folders and data files for step 4; the compiled
+# modules for step 5), so a second run takes well under a second.
 #
 # Environment: PYTHON picks the interpreter that creates the venv (default
 # python3, then python3.11); ROS_AUTOMATIC_DISCOVERY_RANGE is exported as
@@ -139,6 +140,22 @@ if [ "$(cat "$WS_STAMP" 2>/dev/null)" != "$ws_hash" ]; then
     say "ros_ws built in $((SECONDS - start)) s"
 else
     say "ros_ws up to date"
+fi
+
+# --- 5. the simulator's compiled control period ---------------------------------
+# numba compiles it on first use (about 10 s) into its on-disk cache; do it once here, not in the first test or
+# node that runs, and again only when the compiled code or the requirements change.
+JIT_STAMP="$ROVER_VENV/.rover-compiled-step.sha256"
+jit_hash="$( { cat "$REQ_STAMP"; cat "$ROVER_ROOT/rover_model/rover_model/planar.py" \
+               "$ROVER_ROOT/rover_traction/rover_traction/simulation.py"; } | hash_stdin )"
+if [ "$(cat "$JIT_STAMP" 2>/dev/null)" != "$jit_hash" ]; then
+    say "compiling the simulator's control period (numba cache)"
+    start=$SECONDS
+    if ! "$ROVER_VENV/bin/python" -c "from rover_traction.simulation import _compiled_advance; _compiled_advance()"; then
+        die "the simulator's compiled step did not build"
+    fi
+    printf '%s\n' "$jit_hash" >"$JIT_STAMP"
+    say "compiled in $((SECONDS - start)) s"
 fi
 
 say "ready: $ROVER_VENV/bin/python; ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
