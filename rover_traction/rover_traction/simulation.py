@@ -461,6 +461,8 @@ def _advance_kernel_source(token):
             if not (ok and act):
                 acc = 0.0
             v_new = v + acc * dt if act else v
+            if act and v * v_new < 0.0:
+                v_new = 0.0          # Coulomb friction stops the motion within the period (see advance)
             held_sum = 0.0
             energy = 0.0
             slip_sum = 0.0
@@ -927,6 +929,10 @@ class RoverSimulator:
         acc = np.where(ok & act, acc, 0.0)
         spin = np.nan_to_num(resp.wheel_angular_acceleration_rad_s2.reshape(n, 6))
         v_new = np.where(act, v + acc * dt, v)
+        # A speed that would change sign within one period stops at zero instead: the drive train's Coulomb friction
+        # (in the net force while moving) brings the rover to rest, and from rest the stiction test above decides
+        # whether it starts the other way. Without this the explicit step overshoots zero and the rover creeps.
+        v_new = np.where(act & (v * v_new < 0.0), 0.0, v_new)
         # Wheels: sticking ones roll with the ground; slipping or lifted ones spin by 4-5.
         rim = gain * v_new[:, None] / r
         omega_new = np.where(stick, rim, omega + spin * dt)

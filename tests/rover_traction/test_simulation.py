@@ -201,3 +201,30 @@ def test_path_tables_are_reused_for_the_same_task_and_range():
     import gc
     gc.collect()
     assert key not in simulation_module._TABLE_CACHE
+
+
+@pytest.mark.parametrize("rate_hz", [50.0, 100.0, 200.0])
+@pytest.mark.parametrize("compiled", ["1", "0"])
+def test_zero_torque_after_driving_brings_the_rover_to_rest(rate_hz, compiled, monkeypatch):
+    """The drive train's Coulomb friction stops a coasting rover on flat ground, and it then stays at rest (no
+    creeping either way from an explicit step overshooting zero speed)."""
+    import rover_traction.simulation as simulation
+
+    monkeypatch.setattr(simulation, "_COMPILED_STEP", simulation._COMPILED_STEP and compiled == "1")
+    sim = simulation.RoverSimulator(make_task("flat"), control_rate_hz=rate_hz, randomisation=QUIET,
+                                    sensors=EXACT_SENSORS, hold_start=False)
+    n = int(rate_hz)
+    for _ in range(n):
+        sim.sample_tachometers()
+        sim.advance(np.full(6, 0.12))
+    assert sim.v[0] > 0.005
+    for _ in range(n):
+        sim.sample_tachometers()
+        sim.advance(np.zeros(6))
+    s_rest = sim.s.copy()
+    for _ in range(n):
+        sim.sample_tachometers()
+        sim.advance(np.zeros(6))
+    assert sim.v[0] == 0.0
+    assert_allclose(sim.omega, 0.0, atol=0.0)
+    assert_allclose(sim.s, s_rest, atol=0.0)
