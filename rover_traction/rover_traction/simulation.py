@@ -69,6 +69,9 @@ ROTOR_INERTIA_KGM2 = 1.5e-7
 #: Whether simulators step with the compiled control period when numba is installed (False: the numpy batch);
 #: ``ROVER_SIM_COMPILED=0`` in the environment sets it to False.
 _COMPILED_STEP = os.environ.get("ROVER_SIM_COMPILED", "1") != "0"
+#: Kinematic slip counts as 0 while both a wheel's rim speed and its ground speed are below this, m/s (4 % of the
+#: lab rover's 2.5 cm/s): at start-up and at standstill the ratio of two vanishing speeds says nothing about slip.
+SLIP_SPEED_FLOOR_M_S = 1e-3
 
 
 class Outcome(enum.IntEnum):
@@ -135,8 +138,8 @@ class TrialResults:
     distance_m : ndarray
         Distance advanced along the heading (negative if it slid back), m.
     mean_slip, max_slip : ndarray
-        Kinematic wheel slip ``|w r - v_rim| / max(|w r|, |v_rim|)`` (0 rolling, 1 spinning or dragged), averaged
-        over time and wheels, and its largest value.
+        Kinematic wheel slip ``|w r - v_rim| / max(|w r|, |v_rim|)`` (0 rolling, 1 spinning or dragged; 0 while both
+        speeds are below :data:`SLIP_SPEED_FLOOR_M_S`), averaged over time and wheels, and its largest value.
     max_traction_ratio : ndarray
         Largest ``|T| / (mu_s N)`` of a sticking wheel (3-48), how close a wheel came to slipping.
     energy_j : ndarray
@@ -488,7 +491,7 @@ def _advance_kernel_source(token):
                 wr = om * r
                 denom = max(max(abs(wr), abs(ground)), 1e-9)
                 ks = _np_clip(abs(wr - ground) / denom, 0.0, 1.0)
-                if abs(wr) + abs(ground) < 1e-6:
+                if max(abs(wr), abs(ground)) < SLIP_SPEED_FLOOR_M_S:
                     ks = 0.0
                 tr = abs(out_t[j]) / (mu_eff[j] * out_n[j]) if (stick and out_n[j] > 0) else 0.0
                 e = w[_W_RESISTANCE, j] * (current[j] * current[j])
@@ -952,7 +955,7 @@ class RoverSimulator:
             ground = gain * v[:, None]
             denom = np.maximum(np.maximum(np.abs(omega * r), np.abs(ground)), 1e-9)
             kin_slip = np.clip(np.abs(omega * r - ground) / denom, 0.0, 1.0)
-            kin_slip = np.where(np.abs(omega * r) + np.abs(ground) < 1e-6, 0.0, kin_slip)
+            kin_slip = np.where(np.maximum(np.abs(omega * r), np.abs(ground)) < SLIP_SPEED_FLOOR_M_S, 0.0, kin_slip)
             tr = np.where(stick & (normal > 0), np.abs(traction) / (mu_s_eff.reshape(n, 6) * normal), 0.0)
         f[:, _F_ENERGY] += np.where(act, np.sum(self._resistance * current ** 2, -1) * dt, 0.0)
         f[:, _F_SLIP_SUM] += np.where(act, kin_slip.mean(-1), 0.0)
