@@ -11,6 +11,10 @@ Tests marked ``ros`` are skipped when ``rclpy`` is not importable, with the
 reason given; with ``ROVER_REQUIRE_ROS=1`` (set by ``scripts/test.sh``) they
 fail instead, so that a broken environment cannot pass as skips.
 
+The fixtures ``installed`` (the colcon-installed executables, started as
+``ros2 run`` starts them) and ``graph_client`` (the test's own rclpy node) are
+built on ``tests/ros_helpers.py``, which the test files import too.
+
 Nothing here imports ``rclpy``: the core tests run with a plain interpreter.
 """
 
@@ -47,9 +51,9 @@ _domain_counter = itertools.count(1)
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(ROS_DOMAIN_ID_MIN + _DOMAIN_BASE))
 
-# The working tree's packages come first, whatever interpreter runs the tests.
-for _pkg in reversed(PACKAGES):
-    _root = str(REPO_ROOT / _pkg)
+# The working tree's packages come first, whatever interpreter runs the tests; then the tests' own helpers
+# (ros_helpers), which importlib mode does not put on the path.
+for _root in reversed([str(REPO_ROOT / pkg) for pkg in PACKAGES] + [str(Path(__file__).resolve().parent)]):
     if _root not in sys.path:
         sys.path.insert(0, _root)
 
@@ -168,3 +172,39 @@ def ros_env(ros_domain_id):
     python_path += [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
     env['PYTHONPATH'] = os.pathsep.join(dict.fromkeys(python_path))
     return env
+
+
+@pytest.fixture
+def installed(ros_env, ros_ws_install, tmp_path):
+    """The colcon-installed executables, started as ``ros2 run`` starts them, in this test's ROS domain.
+
+    A `ros_helpers.InstalledProcesses`: ``installed.run(package, executable, *args)`` starts one and returns
+    its `subprocess.Popen` (with ``log()``); ``installed.node(package, executable)`` gives a callable
+    ``start(*ros_args)``.  The processes work in ``tmp_path`` and write their output there.  Every process
+    still running at teardown is stopped (SIGINT, then SIGKILL).
+    """
+    from ros_helpers import InstalledProcesses
+
+    processes = InstalledProcesses(ros_env, ros_ws_install, tmp_path)
+    yield processes
+    processes.kill_all()
+
+
+@pytest.fixture
+def graph_client(ros_env):
+    """Callable ``graph_client(cls, *args, **kwargs) -> cls(domain_id, *args, **kwargs)``, closed after the test.
+
+    ``cls`` is `ros_helpers.GraphClient` or a subclass; ``domain_id`` is the domain of ``ros_env``, so the
+    client sees the processes started with it (``installed``).
+    """
+    clients = []
+
+    def make(cls, *args, **kwargs):
+        client = cls(int(ros_env['ROS_DOMAIN_ID']), *args, **kwargs)
+        clients.append(client)
+        return client
+
+    yield make
+    for client in reversed(clients):
+        client.close()
+

@@ -54,7 +54,7 @@ import numpy as np
 from rover_model.errors import GeometryError
 from rover_model.mass import Manipulator, MassDistribution, PointMass
 
-__all__ = ["RoverGeometry", "NominalConfiguration", "PRESETS", "preset"]
+__all__ = ["RoverGeometry", "NominalConfiguration", "PRESETS", "preset", "load_geometry"]
 
 
 @dataclass(frozen=True)
@@ -431,3 +431,42 @@ def preset(name: str) -> RoverGeometry:
         return PRESETS[name]()
     except KeyError:
         raise GeometryError(f"unknown geometry preset {name!r}; choose one of {sorted(PRESETS)}") from None
+
+
+def load_geometry(source: str) -> RoverGeometry:
+    """The geometry a ``geometry`` parameter or option names: a preset, else a geometry parameter file.
+
+    Parameters
+    ----------
+    source : str
+        A key of :data:`PRESETS` (``"fsrl"``, ``"lsr1"``), else the path of a ROS 2 parameter file (YAML) as
+        :meth:`RoverGeometry.save_yaml` writes it (``~`` expanded; relative to the working directory).
+
+    Returns
+    -------
+    RoverGeometry
+
+    Raises
+    ------
+    GeometryError
+        If ``source`` is empty or not a string, neither a preset nor an existing file, or a file that does not
+        describe a rover (unreadable, not a parameter file, a parameter missing or invalid); the message names
+        the presets.
+    """
+    presets = ", ".join(sorted(PRESETS))
+    if not isinstance(source, str) or not source.strip():
+        raise GeometryError(f"geometry must be a preset ({presets}) or the path of a geometry parameter file "
+                            f"(.yaml); got {source!r}.")
+    if source in PRESETS:
+        return preset(source)
+    path = Path(source).expanduser()
+    if not path.is_file():
+        raise GeometryError(f"geometry {source!r} is neither a preset ({presets}) nor an existing geometry "
+                            "parameter file (.yaml).")
+    try:
+        return RoverGeometry.load_yaml(path)
+    except GeometryError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError, OSError) as error:
+        raise GeometryError(f"geometry file {source!r} does not describe a rover ({error}); a geometry is a "
+                            f"preset ({presets}) or a file written by RoverGeometry.save_yaml.") from error

@@ -8,6 +8,8 @@ at the boundary, so that nothing past it touches ROS.
 * :mod:`rover_msgs_py.conversions` - pure functions between messages and arrays,
   validating what comes in.
 * :mod:`rover_msgs_py.errors` - :class:`MessageError`, raised for malformed messages.
+* :mod:`rover_msgs_py.node_runtime` - ``run_node``, which every node's ``main()``
+  calls: discovery range, start-up errors, clean exit on SIGINT/SIGTERM.
 
 Unlike :mod:`rover_model` and :mod:`rover_traction`, this package imports rclpy
 and the message packages.

@@ -60,7 +60,7 @@ from rover_model.geometry import RoverGeometry
 from rover_model.kinematics import Posture, quaternion_xyzw
 from rover_model.terrain import Terrain
 
-from rover_msgs_py.conversions import seconds_from_stamp, stamp_from_seconds
+from rover_msgs_py.conversions import _stamp
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import MAP_FRAME, N_WHEELS
 
@@ -113,22 +113,6 @@ _TERRAIN_HIGH_COLOR = np.array([0.88, 0.78, 0.58])
 
 
 # ------------------------------------------------------------------------------------------------------- helpers
-def _time(stamp: Any) -> Time:
-    """A fresh ``builtin_interfaces.msg.Time`` from a Time, an rclpy Time or seconds."""
-    if isinstance(stamp, Time):
-        seconds_from_stamp(stamp)  # validates nanosec
-        return Time(sec=stamp.sec, nanosec=stamp.nanosec)
-    to_msg = getattr(stamp, "to_msg", None)
-    if callable(to_msg):
-        msg = to_msg()
-        if isinstance(msg, Time):
-            return msg
-    if isinstance(stamp, (int, float, np.integer, np.floating)) and not isinstance(stamp, bool):
-        return stamp_from_seconds(stamp)
-    raise MessageError(
-        f"a stamp must be a builtin_interfaces.msg.Time, an rclpy.time.Time or seconds; got {stamp!r}.")
-
-
 def _color(rgba: Sequence[float]) -> ColorRGBA:
     r, g, b, a = (float(v) for v in rgba)
     return ColorRGBA(r=r, g=g, b=b, a=a)
@@ -260,7 +244,7 @@ def rover_markers(geometry: RoverGeometry, posture: Posture, stamp: Any, *, norm
         For forces that are not six finite values, unknown levels, a non-positive scale or a posture with
         non-finite positions.
     """
-    t = _time(stamp)
+    t = _stamp(stamp)
     scale = _positive(force_arrow_scale_m_per_n, "force_arrow_scale_m_per_n", "m/N")
     pivots = np.asarray(posture.pivot_positions_m, dtype=np.float64)
     centers = np.asarray(posture.wheel_centers_m, dtype=np.float64)
@@ -321,13 +305,13 @@ def delete_rover_markers(stamp: Any = 0.0, frame_id: str = MAP_FRAME) -> MarkerA
 
     For a rover whose posture is no longer known.  ``stamp`` and ``frame_id`` only fill the headers.
     """
-    t = _time(stamp)
+    t = _stamp(stamp)
     return MarkerArray(markers=[_deleted(ns, i, t, frame_id) for ns, ids in ROVER_MARKER_IDS.items() for i in ids])
 
 
 def delete_terrain_marker(stamp: Any = 0.0, frame_id: str = MAP_FRAME) -> Marker:
     """``DELETE`` of the terrain marker (ns ``terrain``, id 0), for a terrain no longer known."""
-    return _deleted(TERRAIN_NS, 0, _time(stamp), frame_id)
+    return _deleted(TERRAIN_NS, 0, _stamp(stamp), frame_id)
 
 
 def delete_all_marker() -> Marker:
@@ -436,7 +420,7 @@ def terrain_marker(terrain: Terrain, stamp: Any, *, max_points: int = DEFAULT_TE
         sand at the highest), identity pose and unit scale.
     """
     vertices = terrain_mesh_vertices(terrain, max_points)
-    m = _marker(TERRAIN_NS, 0, Marker.TRIANGLE_LIST, _time(stamp), frame_id)
+    m = _marker(TERRAIN_NS, 0, Marker.TRIANGLE_LIST, _stamp(stamp), frame_id)
     m.scale.x = m.scale.y = m.scale.z = 1.0
     m.color = _color((*((_TERRAIN_LOW_COLOR + _TERRAIN_HIGH_COLOR) / 2.0), 1.0))
     z = vertices[:, 2]

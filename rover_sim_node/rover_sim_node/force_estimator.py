@@ -14,9 +14,9 @@ and orientation), not the suspension angles and contacts, so the node solves the
 :func:`rover_model.kinematics.solve_posture` on the terrain it received, with the posture estimator's geometry
 and contact model (parameters ``geometry``, ``contact_model``).  ``solve_posture`` is posed at the right middle
 wheel's centre; the node takes the heading from the quaternion (:func:`rover_model.attitude.yaw_roll_pitch_rad`)
-and finds the wheel position whose posture puts the body centre at the pose's (x, y) with the estimator's own
-:func:`rover_sim_node.posture_estimator.solve_posture_at_body`, started, as the estimator starts it, from the
-previous solution's wheel-to-body offset.  The posture is deterministic for a pose, a terrain and a contact model
+and finds the wheel position whose posture puts the body centre at the pose's (x, y) as the estimator finds it
+(:func:`rover_model.body_pose.solve_posture_at_body`), starting, as the estimator starts, from the previous
+solution's wheel-to-body offset.  The posture is deterministic for a pose, a terrain and a contact model
 except where a wheel climbs a step and several postures share one body position: there both nodes follow the
 branch continuous with their previous pose.  The posture is solved again only when the terrain, the pose or the
 contact model changes.
@@ -83,25 +83,22 @@ machine (``LOCALHOST``).
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from rover_model.attitude import rotation_from_quaternion, yaw_roll_pitch_rad
+from rover_model.body_pose import CONTACT_MODELS, solve_posture_at_body
 from rover_model.errors import OffMapError, RoverModelError, StaticsError
-from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import Posture
 from rover_model.motor import FSRL_MOTORS, power_for_output_torques_w
 from rover_model.planar import WheelState
@@ -117,10 +114,10 @@ from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MAP_
                                      POSTURE_TOPIC, SLIP_WARN_RATIO, TERRAIN_TOPIC, TOPICS,
                                      TORQUE_WARN_RATIO, WHEEL_CONTACT_TOPICS, WHEEL_DIAGNOSTIC_KEYS,
                                      WHEEL_JOINTS, WHEEL_SLIP_TOPIC)
-from rover_sim_node.posture_estimator import CONTACT_MODELS, solve_posture_at_body
+from rover_msgs_py.node_runtime import run_node
 
 __all__ = ["CONTACT_MODELS", "SLIP_RATIO_CAP", "TERRAIN_MARKER_PERIOD_S", "ORIENTATION_WARN_RAD", "LOG_THROTTLE_S",
-           "PARAMETER_RANGES", "ForceEstimate", "EnergyMeter", "load_geometry", "estimate_forces", "wheel_level",
+           "PARAMETER_RANGES", "ForceEstimate", "EnergyMeter", "estimate_forces", "wheel_level",
            "rover_level", "ForceEstimator", "main"]
 
 #: Slip ratio reported for a wheel asked to carry traction at no load (the ratio is unbounded there).
@@ -178,26 +175,6 @@ _STATE_NAMES = {WheelState.STICK: "stick", WheelState.SLIP_FORWARD: "slip_forwar
 
 
 # ------------------------------------------------------------------------------------------------ pure functions
-def load_geometry(source: str) -> RoverGeometry:
-    """The geometry a ``geometry`` parameter names: a preset, else a geometry parameter file (``.yaml``).
-
-    Raises
-    ------
-    RoverModelError
-        If ``source`` is neither a preset nor a readable geometry file that describes a rover.
-    """
-    if not isinstance(source, str) or not source.strip():
-        raise RoverModelError(f"geometry must be a preset ({', '.join(sorted(PRESETS))}) or a .yaml geometry "
-                              f"file; got {source!r}.")
-    if source in PRESETS:
-        return preset(source)
-    path = Path(source).expanduser()
-    if path.suffix not in (".yaml", ".yml") or not path.is_file():
-        raise RoverModelError(f"geometry {source!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor an "
-                              "existing .yaml geometry parameter file.")
-    return RoverGeometry.load_yaml(path)
-
-
 @dataclass(frozen=True)
 class ForceEstimate:
     """Forces, ratios, stability and power of the rover for measured wheel torques (arrays in wheel order).
@@ -739,28 +716,8 @@ def _combination_reason(values: dict) -> str:
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    if "ROS_LOCALHOST_ONLY" not in os.environ:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=args)
-    try:
-        node = ForceEstimator()
-    except (InvalidParameterValueException, InvalidParameterTypeException) as error:
-        print(f"force_estimator: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # SIGINT/SIGTERM can shut the context down while a callback publishes or the executor waits; rclpy then
-        # raises its RCLError (a RuntimeError) instead of ExternalShutdownException.  That is a shutdown too.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ForceEstimator, "force_estimator", args=args,
+                    startup_errors=(InvalidParameterValueException, InvalidParameterTypeException))
 
 
 if __name__ == "__main__":

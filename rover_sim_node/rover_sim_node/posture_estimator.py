@@ -16,10 +16,11 @@ centre (the midpoint of the rocker-body pivots, :attr:`~rover_model.kinematics.P
 coordinates) unless ``odom_origin_in_map`` gives its pose in ``map``.  Only the position ``(x, y)`` and the heading
 (yaw, read from the orientation in the kinematics' yaw-roll-pitch order) are used; height, roll, pitch and the
 suspension follow from the terrain.  The kinematics is posed at the right middle wheel, so the node finds the wheel
-position whose posture puts the body at the odometry's ``(x, y)`` (:func:`solve_posture_at_body`).  While a wheel
-climbs a step the body can stand still or move back as the wheels advance, so several postures may share one body
-position there; the node follows the one continuous with its previous estimate (it starts from the previous
-estimate's wheel-to-body offset), which is the one a rover driving on reaches.
+position whose posture puts the body at the odometry's ``(x, y)``
+(:func:`rover_model.body_pose.solve_posture_at_body`).  While a wheel climbs a step the body can stand still or
+move back as the wheels advance, so several postures may share one body position there; the node follows the one
+continuous with its previous estimate (it starts from the previous estimate's wheel-to-body offset), which is the
+one a rover driving on reaches.
 
 Each odometry message is estimated at most once, at most ``rate_hz`` times a second (a timer takes the newest
 message received since its last run; a solve that takes longer than the period lowers the rate).  Both outputs
@@ -75,28 +76,24 @@ discovery is kept to this machine (``LOCALHOST``).
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState, PointCloud2
 
 from rover_model.attitude import GravityFilter, yaw_roll_pitch_rad
-from rover_model.errors import OffMapError, PostureError, RoverModelError
-from rover_model.geometry import PRESETS, RoverGeometry, preset
-from rover_model.kinematics import Posture, solve_posture, solve_posture_batch
+from rover_model.body_pose import CONTACT_MODELS, BodyPosture, heading_rotation, solve_posture_at_body
+from rover_model.errors import OffMapError, RoverModelError
+from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.terrain import Terrain
 from rover_model.units import STANDARD_GRAVITY_M_S2
 from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, imu_to_acceleration,
@@ -106,18 +103,10 @@ from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (BASE_FRAME, DIAGNOSTICS_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_FRAME,
                                      ODOM_TOPIC, POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, RELIABLE_QOS,
                                      SENSOR_QOS, SUSPENSION_JOINTS, TERRAIN_QOS, TERRAIN_TOPIC)
+from rover_msgs_py.node_runtime import run_node
 
-__all__ = ["BodyPosture", "solve_posture_at_body", "map_pose_from_odometry", "PostureEstimator",
-           "POSTURE_DIAGNOSTIC_KEYS", "CONTACT_MODELS", "BODY_TOLERANCE_M", "BODY_ACCEPT_M", "MAX_SOLVES", "main"]
+__all__ = ["map_pose_from_odometry", "PostureEstimator", "POSTURE_DIAGNOSTIC_KEYS", "CONTACT_MODELS", "main"]
 
-#: Contact models of :func:`rover_model.kinematics.solve_posture`.
-CONTACT_MODELS = ("exact", "plane")
-#: :func:`solve_posture_at_body` iterates until the solved body is this close to the asked one (each axis), m.
-BODY_TOLERANCE_M = 1e-11
-#: ... and, when the iterations run out, accepts the closest posture if it is within this, m.
-BODY_ACCEPT_M = 1e-6
-#: Most kinematic solves of one :func:`solve_posture_at_body` call.
-MAX_SOLVES = 25
 #: Keys of the ``"<node>: posture"`` status, in order.
 POSTURE_DIAGNOSTIC_KEYS = (
     "posture_status", "x_m", "y_m", "z_m", "yaw_rad", "roll_rad", "pitch_rad",
@@ -130,182 +119,7 @@ _LOG_THROTTLE_S = 5.0
 _NS_PER_S = 1e9
 
 
-# ------------------------------------------------------------------------------------------------------- core
-@dataclass(frozen=True)
-class BodyPosture:
-    """A posture solved for a body position (:func:`solve_posture_at_body`).
-
-    Attributes
-    ----------
-    posture : rover_model.kinematics.Posture
-        The posture; ``posture.x_m, posture.y_m`` is the right middle wheel centre that puts the body there.
-    body_residual_m : float
-        Largest horizontal distance (per axis) between the posture's body centre and the asked one, m.
-    solves : int
-        Kinematic solves used.
-    offset_m : numpy.ndarray, shape (2,)
-        Body centre minus right middle wheel centre, horizontal, in the heading frame (forward, left), m: the
-        guess for the next, nearby pose.
-    """
-
-    posture: Posture
-    body_residual_m: float
-    solves: int
-    offset_m: np.ndarray
-
-
-def _heading_rotation(yaw_rad: float) -> np.ndarray:
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([[c, -s], [s, c]])
-
-
-def solve_posture_at_body(terrain: Terrain, geometry: RoverGeometry, body_x_m: float, body_y_m: float,
-                          yaw_rad: float, *, contact: str = "exact", offset_guess_m=None,
-                          tolerance_m: float = BODY_TOLERANCE_M, max_solves: int = MAX_SOLVES) -> BodyPosture:
-    """The posture whose body centre lies at a given horizontal position.
-
-    :func:`rover_model.kinematics.solve_posture` is posed at the right middle wheel's centre ``w``.  This solves
-    ``b(w) = b`` for the body position ``b`` by Broyden's method from ``w0 = b - R(yaw) offset`` and the identity
-    Jacobian (on flat ground ``b(w) - w`` is constant, so one step is exact); a step is limited to one wheel radius
-    and halved when it leaves the map or loses a contact.  It starts from ``offset_guess_m``, then from the
-    flat-ground offset; if neither converges (where a wheel climbs a step, ``b(w)`` folds back and a branch of
-    solutions can end), the wheel positions along the heading within half a wheelbase of the flat-ground guess
-    are solved together (:func:`rover_model.kinematics.solve_posture_batch`, every tenth of a wheel radius) and
-    the iteration restarts from each crossing of the body position, nearest the preferred guess first.
-
-    Parameters
-    ----------
-    terrain : rover_model.terrain.Terrain
-    geometry : rover_model.geometry.RoverGeometry
-    body_x_m, body_y_m : float
-        Body centre (midpoint of the rocker-body pivots) in the map, m.
-    yaw_rad : float
-        Heading, rad.
-    contact : {"exact", "plane"}
-    offset_guess_m : array_like, shape (2,), optional
-        Body minus wheel offset (forward, left), m, to start from; default the flat-ground one
-        (``geometry.body_center_nominal_m()[:2]``).  Pass the previous :attr:`BodyPosture.offset_m` to follow a
-        moving rover: where several postures share a body position, the one nearest the guess is found first.
-    tolerance_m : float, optional
-        Body position match sought (each axis), m.
-    max_solves : int, optional
-        Most kinematic solves of each iteration.
-
-    Returns
-    -------
-    BodyPosture
-
-    Raises
-    ------
-    OffMapError
-        If the rover does not fit on the map there.
-    PostureError
-        If no posture touches the ground with six wheels there, or none puts the body within
-        :data:`BODY_ACCEPT_M` of the asked position.
-    """
-    for name, value in (("body_x_m", body_x_m), ("body_y_m", body_y_m), ("yaw_rad", yaw_rad)):
-        if not math.isfinite(float(value)):
-            raise PostureError(f"{name} must be finite; got {value!r}.")
-    target = np.array([float(body_x_m), float(body_y_m)])
-    yaw = float(yaw_rad)
-    rot = _heading_rotation(yaw)
-    nominal = np.asarray(geometry.body_center_nominal_m()[:2], dtype=float)
-    offsets = [nominal] if offset_guess_m is None else [np.asarray(offset_guess_m, dtype=float), nominal]
-    solves = [0]                   # kinematic solves so far (every attempt counts)
-    failure: RoverModelError | None = None
-    for offset in offsets:
-        try:
-            found = _match_body(terrain, geometry, target, yaw, target - rot @ offset, contact, tolerance_m,
-                                max_solves, solves)
-        except (OffMapError, PostureError) as error:
-            failure = failure if isinstance(failure, PostureError) else error
-            continue
-        return _body_posture(found, rot, solves[0])
-    # Scan along the heading for the crossings of the body position.
-    heading = rot[:, 0]
-    base = target - rot @ nominal
-    half = 0.5 * geometry.wheelbase_m
-    step = 0.1 * geometry.wheel_radius_m
-    s = np.linspace(-half, half, 2 * math.ceil(half / step) + 1)
-    batch = solve_posture_batch(terrain, geometry, base[0] + s * heading[0], base[1] + s * heading[1], yaw,
-                                contact=contact)
-    solves[0] += s.size
-    ok = batch.ok
-    if not ok.any():
-        raise failure
-    along = (target - batch.body_position_m[:, :2]) @ heading   # > 0: the body lies behind the target
-    preferred = float((rot @ (nominal - offsets[0])) @ heading)
-    roots = []
-    for i in range(s.size - 1):
-        if ok[i] and ok[i + 1] and (along[i] == 0.0 or along[i] * along[i + 1] < 0.0):
-            roots.append(s[i] + (s[i + 1] - s[i]) * along[i] / (along[i] - along[i + 1]))
-    for root in sorted(roots, key=lambda r: abs(r - preferred)):
-        try:
-            found = _match_body(terrain, geometry, target, yaw, base + root * heading, contact, tolerance_m,
-                                max_solves, solves)
-        except (OffMapError, PostureError) as error:
-            failure = error
-            continue
-        return _body_posture(found, rot, solves[0])
-    raise failure if roots else PostureError(
-        f"no posture puts the body at x={target[0]:.4f} m, y={target[1]:.4f} m (yaw {yaw:.4f} rad): the body "
-        f"never reaches it for the right middle wheel within {half:.3g} m of the flat-ground guess.")
-
-
-def _body_posture(found, rot: np.ndarray, solves: int) -> BodyPosture:
-    posture, err, w = found
-    return BodyPosture(posture=posture, body_residual_m=err, solves=solves,
-                       offset_m=rot.T @ (posture.body_position_m[:2] - w))
-
-
-def _match_body(terrain, geometry, target, yaw, w0, contact, tolerance_m, max_solves, counter):
-    """Broyden's iteration on the wheel position ``w`` for ``body(w) = target``: (posture, error, w).
-
-    ``counter[0]`` is increased by the number of kinematic solves.
-    """
-    def solve(w: np.ndarray) -> tuple[Posture, np.ndarray]:
-        counter[0] += 1
-        p = solve_posture(terrain, geometry, float(w[0]), float(w[1]), yaw, contact=contact)
-        return p, target - p.body_position_m[:2]
-
-    w = np.asarray(w0, dtype=float)
-    posture, r = solve(w)          # the errors of the starting pose (off the map, no contact) are raised
-    solves = 1
-    best = (float(np.max(np.abs(r))), posture, w)
-    jac = np.eye(2)
-    max_step = geometry.wheel_radius_m
-    while best[0] > tolerance_m and solves < max_solves:
-        try:
-            step = np.linalg.solve(jac, r)
-        except np.linalg.LinAlgError:
-            jac, step = np.eye(2), r.copy()
-        norm = float(np.linalg.norm(step))
-        if norm > max_step:
-            step *= max_step / norm
-        trial = None
-        while trial is None and solves < max_solves:
-            solves += 1
-            try:
-                trial = solve(w + step)
-            except (OffMapError, PostureError):   # overshot: off the map or out of the linkage's reach
-                step, jac = 0.5 * step, np.eye(2)
-        if trial is None:
-            break
-        new_posture, new_r = trial
-        # Broyden's update: the wheel step moved the body by r - new_r.
-        jac = jac + np.outer((r - new_r) - jac @ step, step) / float(step @ step)
-        w, posture, r = w + step, new_posture, new_r
-        err = float(np.max(np.abs(r)))
-        if err < best[0]:
-            best = (err, posture, w)
-    err, posture, w = best
-    if err > BODY_ACCEPT_M:
-        raise PostureError(
-            f"no posture puts the body at x={target[0]:.4f} m, y={target[1]:.4f} m (yaw {yaw:.4f} rad): the "
-            f"closest of {solves} solves is {err:.3g} m away (at most {BODY_ACCEPT_M} m is accepted).")
-    return posture, err, w
-
-
+# ------------------------------------------------------------------------------------------------ odometry
 def map_pose_from_odometry(position_m, orientation_xyzw, odom_origin_in_map) -> tuple[float, float, float]:
     """The body's map pose ``(x_m, y_m, yaw_rad)`` from an odometry pose and the ``odom`` frame's map pose.
 
@@ -325,22 +139,8 @@ def map_pose_from_odometry(position_m, orientation_xyzw, odom_origin_in_map) -> 
     """
     x0, y0, yaw0 = (float(v) for v in odom_origin_in_map)
     yaw_odom = float(yaw_roll_pitch_rad(orientation_xyzw)[0])
-    xy = _heading_rotation(yaw0) @ np.asarray(position_m, dtype=float)[:2] + (x0, y0)
+    xy = heading_rotation(yaw0) @ np.asarray(position_m, dtype=float)[:2] + (x0, y0)
     return float(xy[0]), float(xy[1]), math.remainder(yaw_odom + yaw0, 2.0 * math.pi)
-
-
-def _load_geometry(spec: str) -> RoverGeometry:
-    """A preset or a geometry parameter file; RoverModelError with the reason otherwise."""
-    if not isinstance(spec, str) or not spec.strip():
-        raise RoverModelError(f"geometry must be a preset ({', '.join(sorted(PRESETS))}) or a .yaml geometry "
-                              f"file; got {spec!r}.")
-    if spec in PRESETS:
-        return preset(spec)
-    path = Path(spec).expanduser()
-    if path.suffix not in (".yaml", ".yml") or not path.is_file():
-        raise RoverModelError(f"geometry {spec!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor an "
-                              "existing .yaml geometry parameter file.")
-    return RoverGeometry.load_yaml(path)
 
 
 # ------------------------------------------------------------------------------------------------- parameters
@@ -470,7 +270,7 @@ class PostureEstimator(Node):
         try:
             for p in parameters:
                 if p.name == "geometry":
-                    self._pending_geometry = _load_geometry(p.value)
+                    self._pending_geometry = load_geometry(p.value)
                 else:
                     _check_parameter(p)
         except (ValueError, RoverModelError) as error:
@@ -705,28 +505,8 @@ class PostureEstimator(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    if "ROS_LOCALHOST_ONLY" not in os.environ:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=args)
-    try:
-        node = PostureEstimator()
-    except (InvalidParameterValueException, InvalidParameterTypeException) as error:
-        print(f"posture_estimator: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # SIGINT/SIGTERM can shut the context down while the executor builds its wait set; rclpy then raises
-        # its RCLError (a RuntimeError) instead of ExternalShutdownException.  That is a shutdown too.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PostureEstimator, "posture_estimator", args=args,
+                    startup_errors=(InvalidParameterValueException, InvalidParameterTypeException))
 
 
 if __name__ == "__main__":

@@ -70,7 +70,6 @@ Run with ``ros2 run rover_sim_node sim`` (or the colcon-installed executable), e
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from collections.abc import Mapping
@@ -79,7 +78,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
@@ -87,7 +85,6 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -100,6 +97,7 @@ from rover_msgs_py.interface import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GROUND_TRUT
                                      JOINT_STATES_TOPIC, MAP_FRAME, N_WHEELS, ODOM_TOPIC, SERVICES,
                                      SIM_DIAGNOSTIC_KEYS, SIM_PAUSE_SERVICE, SIM_RESET_SERVICE,
                                      SIM_WATCHDOG_STATES, TOPICS, WHEEL_EFFORT_COMMAND_TOPIC)
+from rover_msgs_py.node_runtime import run_node
 from rover_traction.simulation import (TASK_NAMES, Outcome, Randomisation, RoverSimulator, SensorParams,
                                        make_task)
 
@@ -804,29 +802,8 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for invalid parameters)."""
-    if "ROS_LOCALHOST_ONLY" not in os.environ:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except (ParameterException, SimConfigurationError) as error:
-        print(f"sim: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy's signal handler shuts the context down asynchronously; an executor building its wait set at that
-        # moment raises RCLError (a RuntimeError) instead of ExternalShutdownException.  Only then is it a clean
-        # shutdown.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SimNode, "sim", args=args,
+                    startup_errors=(ParameterException, SimConfigurationError))
 
 
 if __name__ == "__main__":

@@ -37,16 +37,13 @@ set, discovery is kept to this machine (``LOCALHOST``).
 from __future__ import annotations
 
 import math
-import os
 import sys
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
@@ -59,6 +56,7 @@ from rover_msgs_py.conversions import diagnostic_array, diagnostic_status, terra
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, MAP_FRAME, RELIABLE_QOS, TERRAIN_QOS,
                                      TERRAIN_TOPIC)
+from rover_msgs_py.node_runtime import run_node
 
 __all__ = ["NAMED_TERRAINS", "MAX_TERRAIN_POINTS", "SPACING_MIN_M", "SPACING_MAX_M", "DIAGNOSTICS_PERIOD_S",
            "named_terrain", "load_terrain", "TerrainServer", "main"]
@@ -342,28 +340,8 @@ class TerrainServer(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    if "ROS_LOCALHOST_ONLY" not in os.environ:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=args)
-    try:
-        node = TerrainServer()
-    except InvalidParameterValueException as error:
-        print(f"terrain_server: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal shuts the context down asynchronously; an executor building its wait set at that moment
-        # raises RCLError (a RuntimeError) instead of ExternalShutdownException. Only then is it a clean exit.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(TerrainServer, "terrain_server", args=args,
+                    startup_errors=(InvalidParameterValueException,))
 
 
 if __name__ == "__main__":

@@ -107,37 +107,34 @@ machine (``LOCALHOST``).
 from __future__ import annotations
 
 import math
-import os
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rover_model.errors import GeometryError, RoverModelError
-from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_model.errors import RoverModelError
+from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, joint_values, seconds_from_stamp,
                                        torques_to_command, twist_to_velocity)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (CMD_VEL_TOPIC, CONTROLLER_DIAGNOSTIC_KEYS, DIAGNOSTICS_TOPIC,
                                      JOINT_STATES_TOPIC, N_WHEELS, TOPICS, WHEEL_EFFORT_COMMAND_TOPIC,
                                      WHEEL_JOINTS)
+from rover_msgs_py.node_runtime import run_node
 from rover_traction.controller import CONTROLLER_NAMES, TractionController, WheelMeasurements, make_controller
 from rover_traction.fuzzy import FuzzyParams
 from rover_traction.pi import ANTI_WINDUP_MODES, PIParams
 
 __all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "GainParameter", "GAIN_PARAMETERS",
-           "PARAMETER_DEFAULTS", "NodeSettings", "load_geometry", "desired_wheel_speeds",
+           "PARAMETER_DEFAULTS", "NodeSettings", "desired_wheel_speeds",
            "settings_from_parameters", "TractionControllerNode", "main"]
 
 #: Period of the watchdog's check of the sample age, s (steady clock).
@@ -273,38 +270,6 @@ class NodeSettings:
     def params_of(self, controller: str) -> PIParams | FuzzyParams | None:
         """Parameters for :func:`make_controller` of a controller name (None for ``"off"``)."""
         return {"pi": self.pi, "fuzzy": self.fuzzy}.get(controller)
-
-
-def load_geometry(source: str) -> RoverGeometry:
-    """The geometry a ``geometry`` parameter names: a preset or a geometry parameter file.
-
-    Parameters
-    ----------
-    source : str
-        A key of :data:`rover_model.geometry.PRESETS`, else the path of a YAML file written by
-        :meth:`RoverGeometry.save_yaml` (``~`` expanded, relative to the working directory).
-
-    Returns
-    -------
-    RoverGeometry
-
-    Raises
-    ------
-    GeometryError
-        If ``source`` is neither a preset nor a readable geometry file.
-    """
-    if source in PRESETS:
-        return preset(source)
-    path = Path(str(source)).expanduser()
-    if not str(source).strip() or not path.is_file():
-        raise GeometryError(f"geometry {source!r} is neither a preset ({', '.join(PRESETS)}) nor an existing "
-                            "geometry parameter file.")
-    try:
-        return RoverGeometry.load_yaml(path)
-    except GeometryError:
-        raise
-    except (ValueError, TypeError, KeyError, AttributeError, OSError) as error:
-        raise GeometryError(f"geometry file {source!r} does not describe a rover: {error}") from error
 
 
 def desired_wheel_speeds(speed_m_s: float, yaw_rate_rad_s: float, geometry: RoverGeometry) -> np.ndarray:
@@ -673,28 +638,8 @@ class TractionControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    if "ROS_LOCALHOST_ONLY" not in os.environ:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=args)
-    try:
-        node = TractionControllerNode()
-    except (InvalidParameterValueException, RoverModelError) as error:
-        print(f"traction_controller: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal shuts the context down asynchronously; an executor building its wait set at that moment
-        # raises RCLError (a RuntimeError) instead of ExternalShutdownException. Only then is it a clean exit.
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(TractionControllerNode, "traction_controller", args=args,
+                    startup_errors=(InvalidParameterValueException, RoverModelError))
 
 
 if __name__ == "__main__":

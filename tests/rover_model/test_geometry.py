@@ -11,7 +11,7 @@ import yaml
 from numpy.testing import assert_allclose
 
 from rover_model.errors import GeometryError
-from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_model.geometry import PRESETS, RoverGeometry, load_geometry, preset
 from rover_model.mass import Manipulator, MassDistribution, PointMass, rover_center_of_mass
 
 
@@ -170,3 +170,34 @@ def test_shipped_parameter_files_match_the_presets(name):
 
     path = Path(__file__).resolve().parents[2] / "rover_model" / "config" / f"geometry_{name}.yaml"
     assert RoverGeometry.load_yaml(path) == preset(name)
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_load_geometry_takes_a_preset_or_a_parameter_file(tmp_path, monkeypatch, name):
+    assert load_geometry(name) == preset(name)
+    g = preset(name).with_mass(replace(preset(name).mass, body_mass_kg=preset(name).mass.body_mass_kg + 0.5))
+    g.save_yaml(tmp_path / "rover.yaml")
+    assert load_geometry(str(tmp_path / "rover.yaml")) == g
+    # Relative to the working directory, and with ``~`` expanded.
+    monkeypatch.chdir(tmp_path)
+    assert load_geometry("rover.yaml") == g
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert load_geometry("~/rover.yaml") == g
+
+
+def test_load_geometry_refusals_name_the_presets(tmp_path):
+    params = preset("fsrl").to_parameters()
+    params["geometry.mass.body_com_m"] = 3   # a number where a position is needed
+    (tmp_path / "bad_com.yaml").write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
+    (tmp_path / "list.yaml").write_text("- a\n- b\n")
+    cases = [("moon", "'moon' is neither a preset"), ("", "must be a preset"), ("   ", "must be a preset"),
+             (None, "must be a preset"), (str(tmp_path), "nor an existing geometry parameter file"),
+             (str(tmp_path / "none.yaml"), "nor an existing geometry parameter file"),
+             (str(tmp_path / "bad_com.yaml"), "does not describe a rover"),
+             (str(tmp_path / "list.yaml"), "not a ROS 2 parameter file")]
+    for source, words in cases:
+        with pytest.raises(GeometryError, match=words) as info:
+            load_geometry(source)
+        if words != "not a ROS 2 parameter file":
+            assert "fsrl, lsr1" in str(info.value), source
+

@@ -9,15 +9,12 @@ same posture.  Every wait is bounded by a deadline.
 """
 
 import math
-import shlex
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_modules, stop, values
 
 pytestmark = pytest.mark.ros
 
@@ -25,7 +22,6 @@ PACKAGE = "rover_sim_node"
 EXECUTABLE = "force_estimator"
 START_TIMEOUT_S = 20.0   # process start, discovery and the first diagnostics
 REPLY_TIMEOUT_S = 10.0   # one service reply or one result
-EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
 MU_STATIC, MU_DYNAMIC = 0.6, 0.5   # the node's defaults
 FORCE_ATOL_N = 1e-9
 
@@ -33,12 +29,6 @@ FORCE_ATOL_N = 1e-9
 @pytest.fixture(scope="module")
 def ros():
     """The modules under test, imported only when the ``ros`` marker let the test run."""
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
-
     from rover_model import terrain as terrain_mod
     from rover_model.geometry import preset
     from rover_model.kinematics import solve_posture
@@ -46,21 +36,13 @@ def ros():
     from rover_model.planar import WheelState
     from rover_model.stability import stability_margin
     from rover_model.statics import planar_response
-    from rover_msgs_py import conversions, interface, markers
+    from rover_msgs_py import markers
     from rover_sim_node import force_estimator
 
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter, ns.SetParameters = (rclpy, SingleThreadedExecutor, Parameter,
-                                                                           SetParameters)
-    ns.DiagnosticArray, ns.DiagnosticStatus = DiagnosticArray, DiagnosticStatus
-    ns.terrain, ns.preset, ns.solve_posture, ns.planar_response = terrain_mod, preset, solve_posture, planar_response
-    ns.stability_margin, ns.WheelState = stability_margin, WheelState
-    ns.FSRL_MOTORS, ns.power_for_output_torques_w = FSRL_MOTORS, power_for_output_torques_w
-    ns.conv, ns.iface, ns.markers, ns.fe = conversions, interface, markers, force_estimator
-    return ns
+    return ros_modules(terrain=terrain_mod, preset=preset, solve_posture=solve_posture,
+                       planar_response=planar_response, stability_margin=stability_margin, WheelState=WheelState,
+                       FSRL_MOTORS=FSRL_MOTORS, power_for_output_torques_w=power_for_output_torques_w,
+                       markers=markers, fe=force_estimator)
 
 
 # ------------------------------------------------------------------------------------------- pure functions
@@ -105,12 +87,12 @@ def test_wheel_and_rover_levels_follow_the_thresholds(ros, flat_case):
     base = ros.fe.estimate_forces(g, p, np.zeros(6), mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
 
     def with_(**changes):
-        values = {k: getattr(base, k) for k in base.__dataclass_fields__}
+        fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
         for key, (i, v) in changes.items():
-            arr = np.array(values[key], dtype=float if key != "wheel_states" else int)
+            arr = np.array(fields[key], dtype=float if key != "wheel_states" else int)
             arr[i] = v
-            values[key] = arr
-        return ros.fe.ForceEstimate(**values)
+            fields[key] = arr
+        return ros.fe.ForceEstimate(**fields)
 
     OK, WARN, ERROR = ros.DiagnosticStatus.OK, ros.DiagnosticStatus.WARN, ros.DiagnosticStatus.ERROR
     cases = [
@@ -127,9 +109,9 @@ def test_wheel_and_rover_levels_follow_the_thresholds(ros, flat_case):
     assert "lost contact" in ros.fe.wheel_level(cases[-1][0], 0)[1]
 
     def rover(margin, **kwargs):
-        values = {k: getattr(base, k) for k in base.__dataclass_fields__}
-        values.update(stability_margin=margin, **kwargs)
-        return ros.fe.rover_level(ros.fe.ForceEstimate(**values), warn_margin=0.3, error_margin=0.1)[0]
+        fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
+        fields.update(stability_margin=margin, **kwargs)
+        return ros.fe.rover_level(ros.fe.ForceEstimate(**fields), warn_margin=0.3, error_margin=0.1)[0]
 
     assert [rover(m) for m in (1.0, 0.31, 0.3, 0.11, 0.1, 0.0, math.nan)] == [OK, OK, WARN, WARN, ERROR, ERROR,
                                                                                ERROR]
@@ -145,60 +127,17 @@ def test_energy_meter_holds_each_sample_until_the_next_stamp(ros):
     assert meter.samples == 6
 
 
-def test_load_geometry_presets_files_and_refusals(ros, tmp_path):
-    assert ros.fe.load_geometry("lsr1") == ros.preset("lsr1")
-    path = tmp_path / "rover.yaml"
-    ros.preset("lsr1").save_yaml(path)
-    assert ros.fe.load_geometry(str(path)) == ros.preset("lsr1")
-    for bad in ("moon", "", str(tmp_path / "none.yaml")):
-        with pytest.raises(ValueError, match="preset"):
-            ros.fe.load_geometry(bad)
-
-
 # ------------------------------------------------------------------------------------------------ the process
-@pytest.fixture
-def start_node(ros_env, ros_ws_install, tmp_path):
-    """Callable ``start_node(*ros_args) -> Popen`` running the installed executable like ``ros2 run``."""
-    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
-    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
-                   f"print(get_package_prefix({PACKAGE!r}))")
-    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
-              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
-              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
-    processes = []
-
-    def start(*ros_args):
-        args = ["--ros-args", *ros_args] if ros_args else []
-        index = len(processes)
-        out = open(tmp_path / f"node{index}.out", "w")
-        err = open(tmp_path / f"node{index}.err", "w")
-        process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env, cwd=tmp_path,
-                                   stdout=out, stderr=err)
-        out.close()
-        err.close()
-        process.log = lambda: ((tmp_path / f"node{index}.out").read_text()
-                               + (tmp_path / f"node{index}.err").read_text())
-        processes.append(process)
-        return process
-
-    yield start
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-            process.wait(timeout=EXIT_TIMEOUT_S)
+start_node = node_fixture(PACKAGE, EXECUTABLE)
 
 
-class Client:
+class Client(GraphClient):
     """The test's rclpy node: publishes the inputs, records the outputs, spins with deadlines."""
 
-    def __init__(self, ros, domain_id):
+    def __init__(self, domain_id, ros):
+        super().__init__(domain_id, "force_estimator_test", target=EXECUTABLE, reply_timeout_s=REPLY_TIMEOUT_S)
         self.ros = ros
         iface = ros.iface
-        self.context = ros.rclpy.Context()
-        ros.rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = ros.rclpy.create_node("force_estimator_test", context=self.context)
-        self.executor = ros.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         spec = iface.TOPICS
         self.terrain_pub = self.node.create_publisher(spec[iface.TERRAIN_TOPIC].msg_type, iface.TERRAIN_TOPIC,
                                                       iface.TERRAIN_QOS)
@@ -209,30 +148,19 @@ class Client:
         self.wrenches = [[] for _ in iface.WHEEL_CONTACT_TOPICS]
         for i, topic in enumerate(iface.WHEEL_CONTACT_TOPICS):
             self.node.create_subscription(spec[topic].msg_type, topic, self.wrenches[i].append, iface.RELIABLE_QOS)
-        self.slips, self.marker_arrays, self.statuses = [], [], []
+        self.slips, self.marker_arrays = [], []
+        self.diagnostics = []   # each /diagnostics message of the node: {status name: status}
         self.node.create_subscription(spec[iface.WHEEL_SLIP_TOPIC].msg_type, iface.WHEEL_SLIP_TOPIC,
                                       self.slips.append, iface.RELIABLE_QOS)
         self.node.create_subscription(spec[iface.MARKERS_TOPIC].msg_type, iface.MARKERS_TOPIC,
                                       self.marker_arrays.append, iface.RELIABLE_QOS)
-        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
+        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_node_diagnostics,
                                       iface.RELIABLE_QOS)
-        self._set = self.node.create_client(ros.SetParameters, "/force_estimator/set_parameters")
 
-    def _on_diagnostics(self, msg):
+    def _on_node_diagnostics(self, msg):
         names = {s.name: s for s in msg.status if s.name.startswith("force_estimator: ")}
         if names:
-            self.statuses.append(names)
-
-    def spin_until(self, predicate, timeout_s, process=None):
-        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.05)
-            if predicate():
-                return True
-            if process is not None and process.poll() is not None:
-                return False
-        return False
+            self.diagnostics.append(names)
 
     def wait_for_subscribers(self, process):
         """Until the node's subscriptions have matched the three input publishers."""
@@ -268,13 +196,13 @@ class Client:
             f"{self.summary()}\n{process.log()}")
         return self.latest_wrenches_stamped(stamp_s)
 
-    def wait_status(self, predicate, process, what):
+    def wait_diagnostics(self, predicate, process, what):
         """Spin until a diagnostics message whose statuses (name -> status) satisfy ``predicate``; return it."""
-        start = len(self.statuses)
-        found = lambda: any(predicate(s) for s in self.statuses[start:])  # noqa: E731
+        start = len(self.diagnostics)
+        found = lambda: any(predicate(s) for s in self.diagnostics[start:])  # noqa: E731
         assert self.spin_until(found, REPLY_TIMEOUT_S, process), (
             f"no diagnostics with {what} (exit code {process.poll()}); latest {self.summary()}\n{process.log()}")
-        return next(s for s in self.statuses[start:] if predicate(s))
+        return next(s for s in self.diagnostics[start:] if predicate(s))
 
     def wait_rover_at(self, posture, process):
         """Until the rover markers show the wheels of ``posture`` (the node has taken that pose and terrain)."""
@@ -290,47 +218,18 @@ class Client:
             f"the rover markers never showed the new posture; latest diagnostics {self.summary()}\n{process.log()}")
 
     def summary(self):
-        if not self.statuses:
+        if not self.diagnostics:
             return "none"
-        return {n: (self.ros.conv.level_name(s.level), s.message) for n, s in self.statuses[-1].items()}
-
-    def set_parameter(self, name, value):
-        assert self._set.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), "no set_parameters service"
-        request = self.ros.SetParameters.Request()
-        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
-        future = self._set.call_async(request)
-        assert self.spin_until(future.done, REPLY_TIMEOUT_S), "no reply from set_parameters"
-        (result,) = future.result().results
-        return result
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.ros.rclpy.try_shutdown(context=self.context)
+        return {n: (self.ros.conv.level_name(s.level), s.message) for n, s in self.diagnostics[-1].items()}
 
 
 @pytest.fixture
-def client(ros, ros_env):
-    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
-    yield c
-    c.close()
-
-
-def _values(status):
-    return {kv.key: kv.value for kv in status.values}
+def client(ros, graph_client):
+    return graph_client(Client, ros)
 
 
 def _wheel_name(ros, i):
     return f"force_estimator: {ros.iface.WHEEL_JOINTS[i]}"
-
-
-def _stop(process, signum):
-    process.send_signal(signum)
-    try:
-        code = process.wait(timeout=EXIT_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
-    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
 
 
 def _assert_wrenches_match(ros, wrenches, response, torques):
@@ -348,13 +247,13 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
     node = start_node("-p", "input_timeout_s:=60.0", "-p", "diagnostics_period_s:=0.2",
                       "-p", "terrain_marker_max_points:=3000")
     # Without inputs: node-level ERROR on the rover and on every wheel, the reason named.
-    status = client.wait_status(lambda s: "force_estimator: rover" in s, node, "a rover status")
+    status = client.wait_diagnostics(lambda s: "force_estimator: rover" in s, node, "a rover status")
     assert status["force_estimator: rover"].level == ros.DiagnosticStatus.ERROR
     assert "no terrain" in status["force_estimator: rover"].message
     assert all(status[_wheel_name(ros, i)].level == ros.DiagnosticStatus.ERROR for i in range(6))
     # Unknown values read nan, never a 0 that would mean a lost contact or a tipped rover.
-    assert _values(status[_wheel_name(ros, 0)]) == dict.fromkeys(ros.iface.WHEEL_DIAGNOSTIC_KEYS, "nan")
-    rover = _values(status["force_estimator: rover"])
+    assert values(status[_wheel_name(ros, 0)]) == dict.fromkeys(ros.iface.WHEEL_DIAGNOSTIC_KEYS, "nan")
+    rover = values(status["force_estimator: rover"])
     assert (rover["stability_margin"], rover["power_w"], rover["energy_j"]) == ("nan", "nan", "0.0")
     client.wait_for_subscribers(node)
 
@@ -375,14 +274,14 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
         names = [_wheel_name(ros, i) for i in range(6)] + ["force_estimator: rover"]
         return all(n in s and s[n].level == ros.DiagnosticStatus.OK for n in names)
 
-    status = client.wait_status(all_ok, node, "every status OK")
+    status = client.wait_diagnostics(all_ok, node, "every status OK")
     for i in range(6):
-        values = _values(status[_wheel_name(ros, i)])
-        assert tuple(values)[:4] == ros.iface.WHEEL_DIAGNOSTIC_KEYS
-        assert float(values["normal_force_n"]) == pytest.approx(oracle.normal_forces_n[i], abs=FORCE_ATOL_N)
-        assert float(values["slip_ratio"]) == 0.0 and float(values["torque_saturation_ratio"]) == 0.0
-        assert values["state"] == "stick"
-    rover = _values(status["force_estimator: rover"])
+        wheel = values(status[_wheel_name(ros, i)])
+        assert tuple(wheel)[:4] == ros.iface.WHEEL_DIAGNOSTIC_KEYS
+        assert float(wheel["normal_force_n"]) == pytest.approx(oracle.normal_forces_n[i], abs=FORCE_ATOL_N)
+        assert float(wheel["slip_ratio"]) == 0.0 and float(wheel["torque_saturation_ratio"]) == 0.0
+        assert wheel["state"] == "stick"
+    rover = values(status["force_estimator: rover"])
     assert tuple(rover)[:3] == ros.iface.ROVER_DIAGNOSTIC_KEYS
     assert float(rover["stability_margin"]) == pytest.approx(1.0, abs=1e-9)
     assert float(rover["power_w"]) == 0.0 and float(rover["energy_j"]) == 0.0
@@ -416,16 +315,16 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
     levels = [ros.fe.wheel_level(expected, i)[0] for i in range(6)]
     OK, WARN, ERROR = ros.DiagnosticStatus.OK, ros.DiagnosticStatus.WARN, ros.DiagnosticStatus.ERROR
     assert levels == [OK, OK, ERROR, WARN, OK, OK]
-    status = client.wait_status(lambda s: _wheel_name(ros, 2) in s and s[_wheel_name(ros, 2)].level == ERROR,
-                                node, "the front right wheel ERROR")
+    status = client.wait_diagnostics(lambda s: _wheel_name(ros, 2) in s and s[_wheel_name(ros, 2)].level == ERROR,
+                                     node, "the front right wheel ERROR")
     assert [status[_wheel_name(ros, i)].level for i in range(6)] == levels
-    front, rear = _values(status[_wheel_name(ros, 2)]), _values(status[_wheel_name(ros, 3)])
+    front, rear = values(status[_wheel_name(ros, 2)]), values(status[_wheel_name(ros, 3)])
     assert front["state"] == "slip_forward" and float(front["torque_saturation_ratio"]) >= 0.9
     assert float(front["traction_force_n"]) == pytest.approx(MU_DYNAMIC * float(front["normal_force_n"]), rel=1e-12)
     assert 0.8 <= float(rear["slip_ratio"]) < 1.0
     assert float(rear["slip_ratio"]) == pytest.approx(expected.slip_ratios[3], rel=1e-12)
     power = float(np.sum(ros.power_for_output_torques_w(ros.FSRL_MOTORS, tau)))
-    rover = _values(status["force_estimator: rover"])
+    rover = values(status["force_estimator: rover"])
     assert float(rover["power_w"]) == pytest.approx(power, rel=1e-12)
     # Energy over the stamps: 0 W from 10 s to 11 s, then `power` from 11 s to 11.5 s.
     assert float(rover["energy_j"]) == pytest.approx(0.5 * power, rel=1e-12)
@@ -445,10 +344,10 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
     oracle = ros.planar_response(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
     assert np.min(np.abs(oracle.loads.lateral_forces_n)) > 0.1
     _assert_wrenches_match(ros, wrenches, oracle, tau)
-    status = client.wait_status(
-        lambda s: "force_estimator: rover" in s and float(_values(s["force_estimator: rover"])
+    status = client.wait_diagnostics(
+        lambda s: "force_estimator: rover" in s and float(values(s["force_estimator: rover"])
                                                           ["stability_margin"]) < 0.99, node, "the slope's margin")
-    assert float(_values(status["force_estimator: rover"])["stability_margin"]) == pytest.approx(
+    assert float(values(status["force_estimator: rover"])["stability_margin"]) == pytest.approx(
         float(ros.stability_margin(p, g).force_angle_margin), rel=1e-12)
 
     # (4) A pose off the map: ERROR with the reason, zero outputs, and the node carries on.
@@ -456,8 +355,8 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
     off = ros.conv.posture_to_pose_stamped(p, 1.0)
     off.pose.position.x = 5.0
     client.pose_pub.publish(off)
-    status = client.wait_status(lambda s: "off the map" in s["force_estimator: rover"].message, node,
-                                "an off-map ERROR")
+    status = client.wait_diagnostics(lambda s: "off the map" in s["force_estimator: rover"].message, node,
+                                     "an off-map ERROR")
     assert status["force_estimator: rover"].level == ERROR
     assert all(status[_wheel_name(ros, i)].level == ERROR for i in range(6))
     assert client.spin_until(lambda: all(len(w) > c for w, c in zip(client.wrenches, counts)), REPLY_TIMEOUT_S, node)
@@ -470,14 +369,14 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
     bad = ros.conv.wheel_joint_state(np.zeros(6), np.zeros(6), tau, 13.0)
     bad.name[4] = "wheel_spare"
     client.joints_pub.publish(bad)
-    status = client.wait_status(lambda s: "wheel_middle_left" in s["force_estimator: rover"].message, node,
-                                "a joint state ERROR")
+    status = client.wait_diagnostics(lambda s: "wheel_middle_left" in s["force_estimator: rover"].message, node,
+                                     "a joint state ERROR")
     assert status["force_estimator: rover"].level == ERROR
     client.publish_joints(tau, 14.0)
     _assert_wrenches_match(ros, client.wait_wrenches(14.0, node), oracle, tau)
 
     # (6) SIGINT: a clean exit.
-    _stop(node, signal.SIGINT)
+    stop(node, signal.SIGINT)
 
 
 def test_stale_inputs_parameters_and_sigterm(ros, client, start_node):
@@ -492,7 +391,7 @@ def test_stale_inputs_parameters_and_sigterm(ros, client, start_node):
     _assert_wrenches_match(ros, wrenches, ros.planar_response(g, p, np.full(6, 0.02), mu_static=MU_STATIC,
                                                               mu_dynamic=MU_DYNAMIC), np.full(6, 0.02))
     # No new pose or joint state for longer than input_timeout_s: ERROR, zero wrenches.
-    status = client.wait_status(lambda s: "stale" in s["force_estimator: rover"].message, node, "a stale ERROR")
+    status = client.wait_diagnostics(lambda s: "stale" in s["force_estimator: rover"].message, node, "a stale ERROR")
     assert status["force_estimator: rover"].level == ros.DiagnosticStatus.ERROR
     assert client.spin_until(lambda: all(w[-1].wrench.force.z == 0.0 for w in client.wrenches), REPLY_TIMEOUT_S,
                              node)
@@ -513,16 +412,9 @@ def test_stale_inputs_parameters_and_sigterm(ros, client, start_node):
     wrenches = client.wait_wrenches(4.0, node)
     _assert_wrenches_match(ros, wrenches, ros.planar_response(g, p, np.full(6, 0.02), mu_static=0.8,
                                                               mu_dynamic=MU_DYNAMIC), np.full(6, 0.02))
-    _stop(node, signal.SIGTERM)
+    stop(node, signal.SIGTERM)
 
 
 def test_invalid_start_value_stops_with_reason(start_node):
     node = start_node("-p", "mu_dynamic:=0.7")
-    try:
-        code = node.wait(timeout=START_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail("the node kept running with mu_dynamic > mu_static")
-    assert code == 1
-    log = node.log()
-    assert "mu_dynamic (0.7) must not exceed mu_static (0.6)" in log, log
-    assert "Traceback" not in log, log
+    assert_refused_at_start(node, START_TIMEOUT_S, "mu_dynamic (0.7) must not exceed mu_static (0.6)")

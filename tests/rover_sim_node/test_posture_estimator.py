@@ -1,4 +1,4 @@
-"""posture_estimator: the body-position inversion, and the node as a real process.
+"""posture_estimator: the odometry-to-map pose, and the node as a real process.
 
 The node is the colcon-installed executable, started as ``ros2 run rover_sim_node posture_estimator`` does (the
 package prefix from the ament index of ``ros_ws/install``, then ``<prefix>/lib/rover_sim_node/posture_estimator``).
@@ -10,15 +10,12 @@ the odometry says, on the terrain decoded from the same cloud.  Every wait is bo
 """
 
 import math
-import shlex
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_modules, stop
 
 pytestmark = pytest.mark.ros
 
@@ -26,7 +23,6 @@ PACKAGE = "rover_sim_node"
 EXECUTABLE = "posture_estimator"
 START_TIMEOUT_S = 15.0   # process start, discovery and the first diagnostics
 REPLY_TIMEOUT_S = 10.0   # one service reply, one estimate or one status
-EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
 DIAGNOSTICS_PERIOD_S = 0.2
 ORACLE_TOL = 1e-9        # node estimate vs solve_posture, m and rad
 GRAVITY_M_S2 = 9.80665
@@ -57,36 +53,6 @@ def model():
 
 
 # ------------------------------------------------------------------------------------------------ pure functions
-def test_solve_posture_at_body_inverts_solve_posture(model):
-    from rover_model.kinematics import solve_posture
-    from rover_sim_node.posture_estimator import BODY_TOLERANCE_M, solve_posture_at_body
-
-    offset = None
-    for x in (0.30, 0.50, 0.55, 0.60, 0.80, 1.10):
-        for yaw in (0.0, 0.05):
-            ref = solve_posture(model.terrain, model.geometry, x, 0.30, yaw)
-            got = solve_posture_at_body(model.terrain, model.geometry, *ref.body_position_m[:2], yaw,
-                                        offset_guess_m=offset)
-            offset = got.offset_m
-            assert got.body_residual_m <= BODY_TOLERANCE_M
-            assert_allclose([got.posture.x_m, got.posture.y_m], [x, 0.30], atol=ORACLE_TOL, rtol=0)
-            assert_allclose(got.posture.body_position_m, ref.body_position_m, atol=ORACLE_TOL, rtol=0)
-            assert_allclose(got.posture.suspension_angles_rad, ref.suspension_angles_rad, atol=ORACLE_TOL, rtol=0)
-            assert_allclose([got.posture.roll_rad, got.posture.pitch_rad], [ref.roll_rad, ref.pitch_rad],
-                            atol=ORACLE_TOL, rtol=0)
-
-
-def test_solve_posture_at_body_flat_ground_is_one_solve_and_off_map_raises(model):
-    from rover_model.errors import OffMapError
-    from rover_sim_node.posture_estimator import solve_posture_at_body
-
-    got = solve_posture_at_body(model.terrain, model.geometry, 0.25, 0.40, 0.0)   # on the flat approach
-    assert got.solves == 1 and got.body_residual_m < 1e-15
-    assert_allclose(got.offset_m, model.geometry.body_center_nominal_m()[:2], atol=1e-12)
-    with pytest.raises(OffMapError):
-        solve_posture_at_body(model.terrain, model.geometry, 5.0, 0.40, 0.0)
-
-
 def test_map_pose_from_odometry():
     from rover_model.kinematics import quaternion_xyzw, rotation_matrix
     from rover_sim_node.posture_estimator import map_pose_from_odometry
@@ -105,95 +71,33 @@ def test_map_pose_from_odometry():
 @pytest.fixture
 def ros():
     """The modules under test, imported only when the ``ros`` marker let the test run."""
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
     from sensor_msgs.msg import Imu, JointState, PointCloud2
 
-    from rover_msgs_py import conversions, interface
-
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter, ns.SetParameters = (rclpy, SingleThreadedExecutor,
-                                                                           Parameter, SetParameters)
-    ns.DiagnosticArray, ns.DiagnosticStatus, ns.PoseStamped, ns.Odometry = (DiagnosticArray, DiagnosticStatus,
-                                                                            PoseStamped, Odometry)
-    ns.Imu, ns.JointState, ns.PointCloud2 = Imu, JointState, PointCloud2
-    ns.conv, ns.iface = conversions, interface
-    return ns
+    return ros_modules(PoseStamped=PoseStamped, Odometry=Odometry, Imu=Imu, JointState=JointState,
+                       PointCloud2=PointCloud2)
 
 
-@pytest.fixture
-def start_node(ros_env, ros_ws_install, tmp_path):
-    """Callable ``start_node(*ros_args) -> Popen`` running the installed executable like ``ros2 run``."""
-    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
-    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
-                   f"print(get_package_prefix({PACKAGE!r}))")
-    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
-              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
-              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
-    processes = []
-
-    def start(*ros_args):
-        args = ["--ros-args", *ros_args] if ros_args else []
-        index = len(processes)
-        out, err = tmp_path / f"node{index}.out", tmp_path / f"node{index}.err"
-        with open(out, "w") as fout, open(err, "w") as ferr:
-            process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env, cwd=tmp_path,
-                                       stdout=fout, stderr=ferr)
-        process.log = lambda: out.read_text() + err.read_text()
-        processes.append(process)
-        return process
-
-    yield start
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-            process.wait(timeout=EXIT_TIMEOUT_S)
+start_node = node_fixture(PACKAGE, EXECUTABLE)
 
 
-class Client:
+class Client(GraphClient):
     """The rest of the graph: publishes the node's inputs, records its outputs, with bounded spinning."""
 
-    def __init__(self, ros, domain_id):
+    def __init__(self, domain_id, ros):
+        super().__init__(domain_id, "posture_estimator_test", target=EXECUTABLE, reply_timeout_s=REPLY_TIMEOUT_S)
         self.ros = ros
         iface = ros.iface
-        self.context = ros.rclpy.Context()
-        ros.rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = ros.rclpy.create_node("posture_estimator_test", context=self.context)
-        self.executor = ros.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.poses, self.joints, self.statuses = [], [], []
+        self.poses, self.joints = [], []
         self.node.create_subscription(ros.PoseStamped, iface.POSTURE_TOPIC, self.poses.append, iface.RELIABLE_QOS)
         self.node.create_subscription(ros.JointState, iface.POSTURE_JOINT_STATES_TOPIC, self.joints.append,
                                       iface.RELIABLE_QOS)
-        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                      iface.RELIABLE_QOS)
+        self.watch_status("posture_estimator: posture")
         self.terrain_pub = self.node.create_publisher(ros.PointCloud2, iface.TERRAIN_TOPIC, iface.TERRAIN_QOS)
         self.odom_pub = self.node.create_publisher(ros.Odometry, iface.ODOM_TOPIC, iface.RELIABLE_QOS)
         self.joints_pub = self.node.create_publisher(ros.JointState, iface.JOINT_STATES_TOPIC, iface.RELIABLE_QOS)
         self.imu_pub = self.node.create_publisher(ros.Imu, iface.IMU_TOPIC, iface.SENSOR_QOS)
-        self._set = self.node.create_client(ros.SetParameters, "/posture_estimator/set_parameters")
-
-    def _on_diagnostics(self, msg):
-        self.statuses += [s for s in msg.status if s.name == "posture_estimator: posture"]
-
-    def spin_until(self, predicate, timeout_s, process=None):
-        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.05)
-            if predicate():
-                return True
-            if process is not None and process.poll() is not None:
-                return False
-        return False
 
     def wait_subscribed(self, process):
         pubs = (self.odom_pub, self.joints_pub, self.imu_pub)
@@ -201,17 +105,10 @@ class Client:
                                process), f"the node did not subscribe (exit code {process.poll()})\n{process.log()}"
 
     def status(self, process, predicate, what):
-        """The first status from now on that satisfies ``predicate(level_name, values, status)``."""
-        start = len(self.statuses)
-
-        def match():
-            return next((s for s in self.statuses[start:]
-                         if predicate(self.ros.conv.level_name(s.level), self.ros.conv.status_values(s), s)), None)
-        found = self.spin_until(lambda: match() is not None, REPLY_TIMEOUT_S, process)
-        assert found, (f"no status with {what} (exit code {process.poll()}); the last: "
-                       f"{[(self.ros.conv.level_name(s.level), s.message) for s in self.statuses[-2:]]}\n"
-                       f"{process.log()}")
-        return match()
+        """The newest status, received from now on, that satisfies ``predicate(level_name, values, status)``."""
+        conv = self.ros.conv
+        return self.wait_status(process, after=len(self.statuses), what=what,
+                                where=lambda s: predicate(conv.level_name(s.level), conv.status_values(s), s))
 
     def odometry(self, position_m, orientation_xyzw, stamp_s, frame_id="odom"):
         self.odom_pub.publish(self.ros.conv.odometry_message(position_m, orientation_xyzw, [0, 0, 0], [0, 0, 0],
@@ -223,26 +120,10 @@ class Client:
                                                                 posture.suspension_angles_rad, stamp_s))
         self.imu_pub.publish(self.ros.conv.imu_message(posture.rotation.T @ [0.0, 0.0, GRAVITY_M_S2], stamp_s))
 
-    def set_parameter(self, name, value):
-        assert self._set.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), "no set_parameters service"
-        request = self.ros.SetParameters.Request()
-        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
-        future = self._set.call_async(request)
-        assert self.spin_until(future.done, REPLY_TIMEOUT_S), "no reply from set_parameters"
-        (result,) = future.result().results
-        return result
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.ros.rclpy.try_shutdown(context=self.context)
-
 
 @pytest.fixture
-def client(ros, ros_env):
-    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
-    yield c
-    c.close()
+def client(ros, graph_client):
+    return graph_client(Client, ros)
 
 
 def _stamp_s(header):
@@ -260,16 +141,6 @@ def _assert_estimate(client, pose_msg, joints_msg, posture, stamp_s):
     assert list(joints_msg.name) == list(client.ros.iface.SUSPENSION_JOINTS)
     assert_allclose(client.ros.conv.joint_state_to_suspension(joints_msg), posture.suspension_angles_rad,
                     atol=ORACLE_TOL, rtol=0)
-
-
-def _stop(process, signum):
-    process.send_signal(signum)
-    try:
-        code = process.wait(timeout=EXIT_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
-    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
-    assert "Traceback" not in process.log(), process.log()
 
 
 def test_estimate_disagreement_bad_input_and_sigint(ros, client, start_node, model):
@@ -354,7 +225,7 @@ def test_estimate_disagreement_bad_input_and_sigint(ros, client, start_node, mod
     assert len(client.poses) == len(client.joints) == published + 1
     client.status(node, lambda level, v, s: level == "OK" and v["posture_status"] == "ok", "level OK again")
 
-    _stop(node, signal.SIGINT)
+    stop(node, signal.SIGINT)
 
 
 def test_odom_origin_contact_model_stale_odometry_and_sigterm(ros, client, start_node, model):
@@ -375,7 +246,7 @@ def test_odom_origin_contact_model_stale_odometry_and_sigterm(ros, client, start
     assert client.spin_until(lambda: client.poses and client.joints, REPLY_TIMEOUT_S, node), node.log()
     _assert_estimate(client, client.poses[-1], client.joints[-1], a, 20.0)
     # A new contact model re-estimates the newest odometry (same stamp) with that model.
-    from rover_sim_node.posture_estimator import solve_posture_at_body
+    from rover_model.body_pose import solve_posture_at_body
     plane = solve_posture_at_body(model.terrain, model.geometry, *a.body_position_m[:2], POSE_A[2],
                                   contact="plane").posture
     assert client.set_parameter("contact_model", "plane").successful
@@ -385,16 +256,9 @@ def test_odom_origin_contact_model_stale_odometry_and_sigterm(ros, client, start
     stale = client.status(node, lambda level, v, s: "stale" in s.message, "stale odometry")
     assert ros.conv.level_name(stale.level) == "ERROR"
     assert float(ros.conv.status_values(stale)["odom_age_s"]) > 0.5
-    _stop(node, signal.SIGTERM)
+    stop(node, signal.SIGTERM)
 
 
 def test_invalid_start_value_stops_with_reason(start_node):
     node = start_node("-p", "geometry:=moon")
-    try:
-        code = node.wait(timeout=START_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail("the node kept running with geometry:=moon")
-    assert code == 1
-    log = node.log()
-    assert "geometry 'moon' is neither a preset" in log, log
-    assert "Traceback" not in log, log
+    assert_refused_at_start(node, START_TIMEOUT_S, "geometry 'moon' is neither a preset")

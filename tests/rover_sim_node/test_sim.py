@@ -11,16 +11,13 @@ the flat course and short runs keep the file fast.
 """
 
 import math
-import shlex
 import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 import yaml
 from numpy.testing import assert_allclose
+from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_modules, stop, values
 
 pytestmark = pytest.mark.ros
 
@@ -29,7 +26,6 @@ EXECUTABLE = "sim"
 NODE = "sim"
 START_TIMEOUT_S = 20.0   # process start, discovery and the first status
 REPLY_TIMEOUT_S = 10.0   # one service reply or one message
-EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
 #: Constant answer of the test controller, N m, wheel order (different per wheel, so that the order shows).
 TORQUES_NM = (0.30, 0.32, 0.28, 0.31, 0.29, 0.33)
 #: Oracle tolerance: the node runs the same float64 code on the same inputs.
@@ -39,93 +35,36 @@ EXACT = dict(rtol=0.0, atol=1e-12)
 @pytest.fixture
 def ros():
     """The modules under test, imported only when the ``ros`` marker let the test run."""
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from rcl_interfaces.srv import GetParameters, SetParameters
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter, parameter_value_to_python
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from rover_msgs_py import conversions, interface
     from rover_sim_node import sim
 
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter = rclpy, SingleThreadedExecutor, Parameter
-    ns.parameter_value_to_python = parameter_value_to_python
-    ns.DiagnosticArray, ns.DiagnosticStatus = DiagnosticArray, DiagnosticStatus
-    ns.GetParameters, ns.SetParameters = GetParameters, SetParameters
-    ns.Reliability, ns.Durability = ReliabilityPolicy, DurabilityPolicy
-    ns.Float64MultiArray = Float64MultiArray
-    ns.conv, ns.iface, ns.sim = conversions, interface, sim
-    return ns
+    return ros_modules(Reliability=ReliabilityPolicy, Durability=DurabilityPolicy,
+                       Float64MultiArray=Float64MultiArray, sim=sim)
 
 
-@pytest.fixture
-def start_sim(ros_env, ros_ws_install, tmp_path):
-    """Callable ``start_sim(*ros_args) -> Popen`` running the installed executable like ``ros2 run``.
-
-    The process is bash exec'ing the executable, so its pid is the node's.  Output goes to files in
-    ``tmp_path``.  Every process still running at teardown is killed.
-    """
-    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
-    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
-                   f"print(get_package_prefix({PACKAGE!r}))")
-    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
-              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
-              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
-    processes = []
-
-    def start(*ros_args):
-        args = ["--ros-args", *ros_args] if ros_args else []
-        index = len(processes)
-        out = open(tmp_path / f"sim{index}.out", "w")
-        err = open(tmp_path / f"sim{index}.err", "w")
-        process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env,
-                                   cwd=tmp_path, stdout=out, stderr=err)
-        out.close()
-        err.close()
-        process.log = lambda: ((tmp_path / f"sim{index}.out").read_text()
-                               + (tmp_path / f"sim{index}.err").read_text())
-        processes.append(process)
-        return process
-
-    yield start
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-            process.wait(timeout=EXIT_TIMEOUT_S)
+start_sim = node_fixture(PACKAGE, EXECUTABLE)
 
 
-class Client:
+class Client(GraphClient):
     """The test's rclpy node: subscribes every topic of the simulator, plays the controller, calls services."""
 
-    def __init__(self, ros, domain_id):
+    def __init__(self, domain_id, ros):
+        super().__init__(domain_id, "sim_test", target=NODE, spin_period_s=0.02, reply_timeout_s=REPLY_TIMEOUT_S)
         self.ros = ros
         iface = ros.iface
-        self.context = ros.rclpy.Context()
-        ros.rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = ros.rclpy.create_node("sim_test", context=self.context)
-        self.executor = ros.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.received = {topic: [] for topic in (iface.CLOCK_TOPIC, iface.JOINT_STATES_TOPIC, iface.IMU_TOPIC,
                                                   iface.ODOM_TOPIC, iface.GROUND_TRUTH_POSE_TOPIC)}
         for topic in self.received:
             spec = iface.TOPICS[topic]   # the interface's QoS: best effort for /clock and /imu
             self.node.create_subscription(spec.msg_type, topic, self._store(topic), spec.qos)
-        self.statuses = []
-        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                      iface.TOPICS[iface.DIAGNOSTICS_TOPIC].qos)
+        self.watch_status(f"{NODE}: simulator")
         command = iface.TOPICS[iface.WHEEL_EFFORT_COMMAND_TOPIC]
         self.command_pub = self.node.create_publisher(command.msg_type, command.name, command.qos)
         self.answering = False       # answer each /joint_states sample with TORQUES_NM
         self.answered_stamps = []    # stamps (s) of the samples answered
         self._clients = {name: self.node.create_client(spec.srv_type, name) for name, spec in iface.SERVICES.items()}
-        self._set = self.node.create_client(ros.SetParameters, f"/{NODE}/set_parameters")
-        self._get = self.node.create_client(ros.GetParameters, f"/{NODE}/get_parameters")
 
     def _store(self, topic):
         def callback(msg):
@@ -134,23 +73,6 @@ class Client:
                 self.command_pub.publish(self.ros.conv.torques_to_command(TORQUES_NM))
                 self.answered_stamps.append(stamp_s(self.ros, msg))
         return callback
-
-    def _on_diagnostics(self, msg):
-        self.statuses += [s for s in msg.status if s.name == f"{NODE}: simulator"]
-
-    def spin_until(self, predicate, timeout_s, process=None):
-        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.02)
-            if predicate():
-                return True
-            if process is not None and process.poll() is not None:
-                return False
-        return False
-
-    def spin_for(self, duration_s):
-        self.spin_until(lambda: False, duration_s)
 
     def wait_connected(self, process):
         """Wait until every simulator topic, the command subscription and the services are matched."""
@@ -161,77 +83,23 @@ class Client:
         for client in self._clients.values():
             assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"{client.srv_name} is not offered"
 
-    def call(self, service, **fields):
+    def call_service(self, service, **fields):
         """Call one of the interface's services; the response."""
-        client = self._clients[service]
-        request = self.ros.iface.SERVICES[service].srv_type.Request(**fields)
-        future = client.call_async(request)
-        assert self.spin_until(future.done, REPLY_TIMEOUT_S), f"no reply from {service}"
-        return future.result()
-
-    def _call(self, client, request):
-        assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"{client.srv_name} is not offered"
-        future = client.call_async(request)
-        assert self.spin_until(future.done, REPLY_TIMEOUT_S), f"no reply from {client.srv_name}"
-        return future.result()
-
-    def set_parameter(self, name, value):
-        """One ``SetParameters`` call (as ``ros2 param set``); the result of the parameter."""
-        request = self.ros.SetParameters.Request()
-        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
-        (result,) = self._call(self._set, request).results
-        return result
-
-    def get_parameters(self, *names):
-        request = self.ros.GetParameters.Request()
-        request.names = list(names)
-        return [self.ros.parameter_value_to_python(v) for v in self._call(self._get, request).values]
+        return self.call(self._clients[service], self.ros.iface.SERVICES[service].srv_type.Request(**fields))
 
     def send(self, data):
         """Publish a raw ``Float64MultiArray`` command (no validation on this side)."""
         self.command_pub.publish(self.ros.Float64MultiArray(data=[float(x) for x in data]))
 
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.ros.rclpy.try_shutdown(context=self.context)
-
 
 @pytest.fixture
-def client(ros, ros_env):
+def client(ros, graph_client):
     """A :class:`Client` on the domain of ``ros_env``, closed after the test."""
-    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
-    yield c
-    c.close()
+    return graph_client(Client, ros)
 
 
 def stamp_s(ros, msg):
     return ros.conv.seconds_from_stamp(msg.header.stamp)
-
-
-def _values(status):
-    return {kv.key: kv.value for kv in status.values}
-
-
-def _wait_status(client, process, level=None, after=0, **expected):
-    """Spin until a status (from index ``after`` on) with ``level`` and the expected values arrives; return it."""
-    def match(s):
-        return (level is None or s.level == level) and all(_values(s).get(k) == v for k, v in expected.items())
-
-    found = client.spin_until(lambda: any(match(s) for s in client.statuses[after:]), REPLY_TIMEOUT_S, process)
-    assert found, (f"no status with level {level!r} and {expected} (exit code {process.poll()}); last: "
-                   f"{[(s.level, s.message, _values(s)) for s in client.statuses[-2:]]}\n{process.log()}")
-    return next(s for s in reversed(client.statuses) if match(s))
-
-
-def _stop(process, signum):
-    process.send_signal(signum)
-    try:
-        code = process.wait(timeout=EXIT_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
-    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
-    assert "Traceback" not in process.log(), process.log()
 
 
 def _check_endpoints(ros, client):
@@ -279,30 +147,30 @@ def test_lockstep_equals_offline_simulator_topics_services_and_sigint(ros, clien
     process = start_sim("-p", "scenario:=flat", "-p", "lockstep:=true", "-p", "start_paused:=true",
                         "-p", "lockstep_timeout_s:=30.0", "-p", f"seed:={seed}")
     client.wait_connected(process)
-    status = _wait_status(client, process, ros.DiagnosticStatus.OK, paused="true", steps="0")
-    assert _values(status)["mode"] == "lockstep" and _values(status)["scenario"] == "flat"
-    assert list(_values(status))[:len(iface.SIM_DIAGNOSTIC_KEYS)] == list(iface.SIM_DIAGNOSTIC_KEYS)
+    status = client.wait_status(process, ros.DiagnosticStatus.OK, paused="true", steps="0")
+    assert values(status)["mode"] == "lockstep" and values(status)["scenario"] == "flat"
+    assert list(values(status))[:len(iface.SIM_DIAGNOSTIC_KEYS)] == list(iface.SIM_DIAGNOSTIC_KEYS)
     _check_endpoints(ros, client)
     assert client.received[iface.JOINT_STATES_TOPIC] == [], "a paused simulator published a sample"
 
     # Resume: the node publishes sample 0, the test answers every sample, the node steps on each answer.
     client.answering = True
-    assert client.call(iface.SIM_PAUSE_SERVICE, data=False).success
+    assert client.call_service(iface.SIM_PAUSE_SERVICE, data=False).success
     joints = client.received[iface.JOINT_STATES_TOPIC]
     assert client.spin_until(lambda: len(joints) >= 60, 3 * REPLY_TIMEOUT_S, process), (
         f"{len(joints)} samples only\n{process.log()}")
-    reply = client.call(iface.SIM_PAUSE_SERVICE, data=True)
+    reply = client.call_service(iface.SIM_PAUSE_SERVICE, data=True)
     assert reply.success and "paused" in reply.message
     client.answering = False
     n_status = len(client.statuses)
-    status = _wait_status(client, process, paused="true", after=n_status)
-    steps = int(_values(status)["steps"])
+    status = client.wait_status(process, paused="true", after=n_status)
+    steps = int(values(status)["steps"])
     assert client.spin_until(lambda: len(joints) == steps + 1, REPLY_TIMEOUT_S, process)
     client.spin_for(0.3)
     # Paused: nothing more is published, /clock stands still.
     assert len(joints) == steps + 1, "samples published while paused"
-    assert _values(status)["lockstep_timeouts"] == "0"   # every step used the test's answer
-    assert _values(status)["watchdog"] == "ok"
+    assert values(status)["lockstep_timeouts"] == "0"   # every step used the test's answer
+    assert values(status)["watchdog"] == "ok"
 
     # Every sample equals the offline simulator's after the same number of steps with the same torques.
     readings, results = _oracle(steps, seed)
@@ -315,8 +183,8 @@ def test_lockstep_equals_offline_simulator_topics_services_and_sigint(ros, clien
         assert_allclose(msg.velocity[:6], rd.wheel_speeds_rad_s[0], **EXACT)        # tachometers
         assert_allclose(msg.effort[:6], rd.wheel_efforts_nm[0], **EXACT)            # output torques
         assert_allclose(msg.position[6:], rd.suspension_angles_rad[0], **EXACT)     # potentiometers
-    assert float(_values(status)["distance_m"]) == pytest.approx(float(results.distance_m[0]), abs=1e-12)
-    assert float(_values(status)["energy_j"]) == pytest.approx(float(results.energy_j[0]), abs=1e-12)
+    assert float(values(status)["distance_m"]) == pytest.approx(float(results.distance_m[0]), abs=1e-12)
+    assert float(values(status)["energy_j"]) == pytest.approx(float(results.energy_j[0]), abs=1e-12)
     assert readings[-1].distance_m[0] > 1e-4, "the test torques did not move the rover"
     assert min(joints[-1].effort[:6]) > 0.0                                        # the motors drive
 
@@ -350,18 +218,18 @@ def test_lockstep_equals_offline_simulator_topics_services_and_sigint(ros, clien
     assert clock[-1] == pytest.approx(stamps[-1], abs=1e-9)
 
     # Refused commands: counted, reported as ERROR, never applied (in lockstep the node would step on them).
-    assert client.call(iface.SIM_PAUSE_SERVICE, data=False).success
-    status = _wait_status(client, process, paused="false", after=len(client.statuses))
+    assert client.call_service(iface.SIM_PAUSE_SERVICE, data=False).success
+    status = client.wait_status(process, paused="false", after=len(client.statuses))
     client.spin_for(0.3)
     steps_before = len(joints)
     n_status = len(client.statuses)
     client.send([math.nan, 0.1, 0.1, 0.1, 0.1, 0.1])
     client.spin_for(0.2)
     client.send([0.1] * 5)
-    status = _wait_status(client, process, ros.DiagnosticStatus.ERROR, after=n_status, invalid_commands="2")
+    status = client.wait_status(process, ros.DiagnosticStatus.ERROR, after=n_status, invalid_commands="2")
     assert "invalid torque command" in status.message
-    status = _wait_status(client, process, ros.DiagnosticStatus.OK, after=len(client.statuses),
-                          invalid_commands="2")
+    status = client.wait_status(process, ros.DiagnosticStatus.OK, after=len(client.statuses),
+                                invalid_commands="2")
     assert len(joints) == steps_before, "an invalid command was applied"
     assert "refused torque command" in process.log()
     client.send(TORQUES_NM)
@@ -370,7 +238,7 @@ def test_lockstep_equals_offline_simulator_topics_services_and_sigint(ros, clien
     # Reset: the trial restarts at rest, trial time 0; /clock keeps increasing by one period.
     last_stamp = stamp_s(ros, joints[-1])
     n_status = len(client.statuses)
-    reply = client.call(iface.SIM_RESET_SERVICE)
+    reply = client.call_service(iface.SIM_RESET_SERVICE)
     assert reply.success, reply.message
     assert client.spin_until(lambda: len(joints) == steps_before + 2, REPLY_TIMEOUT_S, process)
     assert stamp_s(ros, joints[-1]) == pytest.approx(last_stamp + dt, abs=1e-9)
@@ -378,10 +246,10 @@ def test_lockstep_equals_offline_simulator_topics_services_and_sigint(ros, clien
     assert_allclose(joints[-1].velocity[:6], readings[0].wheel_speeds_rad_s[0], **EXACT)
     assert_allclose(client.received[iface.GROUND_TRUTH_POSE_TOPIC][-1].pose.position.x,
                     readings[0].body_position_m[0, 0], **EXACT)
-    status = _wait_status(client, process, after=n_status, resets="1", steps="0", time_s="0.0")
-    assert float(_values(status)["clock_s"]) == pytest.approx(last_stamp + dt, abs=1e-9)
+    status = client.wait_status(process, after=n_status, resets="1", steps="0", time_s="0.0")
+    assert float(values(status)["clock_s"]) == pytest.approx(last_stamp + dt, abs=1e-9)
 
-    _stop(process, signal.SIGINT)
+    stop(process, signal.SIGINT)
     log = process.log()
     for words in ("simulating scenario 'flat'", "lockstep", "mu_s 0.600", "trial restarted"):
         assert words in log, f"{words!r} not in the log:\n{log}"
@@ -396,20 +264,20 @@ def test_real_time_watchdog_parameters_and_sigterm(ros, client, start_sim):
     process = start_sim("-p", "scenario:=flat", "-p", f"control_rate_hz:={rate_hz}", "-p", f"tach_rate_hz:={rate_hz}",
                         "-p", "tach_noise_sd_rad_s:=0.0", "-p", "tach_resolution_rad_s:=0.0")
     client.wait_connected(process)
-    _wait_status(client, process, ros.DiagnosticStatus.WARN, watchdog="no_command", mode="real_time")
+    client.wait_status(process, ros.DiagnosticStatus.WARN, watchdog="no_command", mode="real_time")
 
     # The test answers each sample: the watchdog is OK and the motors drive.
     client.answering = True
-    _wait_status(client, process, ros.DiagnosticStatus.OK, after=len(client.statuses), watchdog="ok")
+    client.wait_status(process, ros.DiagnosticStatus.OK, after=len(client.statuses), watchdog="ok")
     joints = client.received[iface.JOINT_STATES_TOPIC]
     assert client.spin_until(lambda: len(joints) >= 60, REPLY_TIMEOUT_S, process)
     client.answering = False
     last_answered_s = client.answered_stamps[-1]
 
     # It stops answering: after command_timeout_s of simulated time the watchdog holds zero torques.
-    status = _wait_status(client, process, ros.DiagnosticStatus.WARN, after=len(client.statuses),
-                          watchdog="stale")
-    assert float(_values(status)["command_age_s"]) > timeout_s
+    status = client.wait_status(process, ros.DiagnosticStatus.WARN, after=len(client.statuses),
+                                watchdog="stale")
+    assert float(values(status)["command_age_s"]) > timeout_s
     assert "commands stale" in status.message
 
     # With exact tachometers (no noise, no quantisation, sampled every period), a sample's effort is the output
@@ -438,7 +306,7 @@ def test_real_time_watchdog_parameters_and_sigterm(ros, client, start_sim):
     added = np.array([motor_torques(a, b) for a, b in driving])
     assert np.all(added >= -1e-12) and np.all(added.max(axis=0) > 0.05), added
     assert "watchdog: no valid command" in process.log()
-    assert float(_values(status)["real_time_factor"]) > 0.0
+    assert float(values(status)["real_time_factor"]) > 0.0
 
     # Parameters: invalid values are refused with a reason and change nothing.
     for name, value, words in [("real_time_factor", 0.0, ["real_time_factor"]),
@@ -454,32 +322,25 @@ def test_real_time_watchdog_parameters_and_sigterm(ros, client, start_sim):
     # A model parameter restarts the trial on the new model; a pacing parameter applies at once.
     n_status = len(client.statuses)
     assert client.set_parameter("mu_static", 0.7).successful
-    status = _wait_status(client, process, after=n_status, resets="1", mu_static="0.7")
-    assert _values(status)["mu_dynamic"] == "0.5"
+    status = client.wait_status(process, after=n_status, resets="1", mu_static="0.7")
+    assert values(status)["mu_dynamic"] == "0.5"
     assert client.set_parameter("real_time_factor", 2.0).successful
     assert client.get_parameters("real_time_factor") == [2.0]
 
-    _stop(process, signal.SIGTERM)
+    stop(process, signal.SIGTERM)
 
 
 def test_invalid_start_value_stops_with_reason(start_sim):
     process = start_sim("-p", "scenario:=moon")
-    try:
-        code = process.wait(timeout=START_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail("the node kept running with scenario:=moon")
-    assert code == 1
-    log = process.log()
-    assert "scenario must be one of" in log and "moon" in log, log
-    assert "Traceback" not in log, log
+    assert_refused_at_start(process, START_TIMEOUT_S, "scenario must be one of", "moon")
 
 
 def test_config_file_lists_every_parameter_at_its_default(ros, repo_root):
     config = yaml.safe_load((repo_root / PACKAGE / "config" / "sim.yaml").read_text())
-    values = config[NODE]["ros__parameters"]
+    listed = config[NODE]["ros__parameters"]
     defaults = dict(ros.sim.PARAMETER_DEFAULTS)
-    assert values == defaults
-    assert all(type(values[k]) is type(v) for k, v in defaults.items())
+    assert listed == defaults
+    assert all(type(listed[k]) is type(v) for k, v in defaults.items())
     for spec in ros.sim.PARAMETERS:
         descriptor = spec.descriptor()
         assert descriptor.description
@@ -516,9 +377,9 @@ def test_outcome_is_held_or_restarts_the_trial(ros, client, start_sim):
     # No commands: the rover stays at rest and stalls after the task's stall_time_s (8 s) of simulated time.
     process = start_sim("-p", "scenario:=flat", "-p", "control_rate_hz:=10.0", "-p", "real_time_factor:=20.0")
     client.wait_connected(process)
-    status = _wait_status(client, process, ros.DiagnosticStatus.OK, outcome="STALLED")
-    assert float(_values(status)["time_s"]) == pytest.approx(8.0, abs=1e-9)
-    assert float(_values(status)["distance_m"]) == 0.0
+    status = client.wait_status(process, ros.DiagnosticStatus.OK, outcome="STALLED")
+    assert float(values(status)["time_s"]) == pytest.approx(8.0, abs=1e-9)
+    assert float(values(status)["distance_m"]) == 0.0
     assert "trial ended STALLED" in status.message
     # on_finish=hold: no more steps, no more samples.
     joints = client.received[iface.JOINT_STATES_TOPIC]
@@ -526,12 +387,12 @@ def test_outcome_is_held_or_restarts_the_trial(ros, client, start_sim):
     held = len(joints)
     client.spin_for(0.5)
     assert len(joints) == held
-    status = _wait_status(client, process, after=len(client.statuses), outcome="STALLED")
-    assert _values(status)["steps"] == "80" and _values(status)["resets"] == "0"
+    status = client.wait_status(process, after=len(client.statuses), outcome="STALLED")
+    assert values(status)["steps"] == "80" and values(status)["resets"] == "0"
     assert "trial ended: STALLED at 8.00 s" in process.log()
 
     # on_finish=reset (set at run time): the held trial restarts at once, and again when it stalls again.
     assert client.set_parameter("on_finish", "reset").successful
-    _wait_status(client, process, after=len(client.statuses), resets="2")
+    client.wait_status(process, after=len(client.statuses), resets="2")
     assert len(joints) > held
-    _stop(process, signal.SIGINT)
+    stop(process, signal.SIGINT)

@@ -6,13 +6,12 @@ through an rclpy node of its own context using standard message and service type
 """
 
 import json
-import shlex
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
+from ros_helpers import GraphClient, values
 
 pytestmark = pytest.mark.ros
 
@@ -20,105 +19,45 @@ START_TIMEOUT_S = 30.0
 REPLY_TIMEOUT_S = 10.0
 
 
-def _launcher(ros_ws_install, package, executable):
-    """``bash -c`` script that runs an installed executable as ``ros2 run`` does (pid = the executable's)."""
-    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
-                   f"print(get_package_prefix({package!r}))")
-    return (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
-            f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
-            f'exec "$prefix/lib/{package}/{executable}" "$@"')
-
-
 @pytest.fixture
-def run(ros_env, ros_ws_install, tmp_path):
+def run(installed):
     """``run(package, executable, *args) -> Popen`` of an installed executable; all killed at teardown."""
-    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
-    processes = []
-
-    def start(package, executable, *args):
-        log = tmp_path / f"{executable}{len(processes)}.log"
-        with open(log, "w") as out:
-            p = subprocess.Popen(["bash", "-c", _launcher(ros_ws_install, package, executable), executable,
-                                  *args], env=env, cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT)
-        p.log = lambda: log.read_text(errors="replace")
-        processes.append(p)
-        return p
-
-    yield start
-    for p in processes:
-        if p.poll() is None:
-            p.kill()
-            p.wait(timeout=10)
+    return installed.run
 
 
-class Client:
-    """Test client: diagnostics, commands, topic graph and parameter services."""
+class Client(GraphClient):
+    """Test client: the newest status of every node, the torque commands, the topic graph, parameter services."""
 
     def __init__(self, domain_id):
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float64MultiArray
 
         from rover_msgs_py import interface
 
-        self.rclpy, self.iface = rclpy, interface
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("stack_test_client", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, "stack_test_client", reply_timeout_s=REPLY_TIMEOUT_S)
+        self.iface = interface
         self.status = {}
         self.commands = []
-        self.node.create_subscription(DiagnosticArray, interface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
+        self.node.create_subscription(DiagnosticArray, interface.DIAGNOSTICS_TOPIC, self._on_all_diagnostics,
                                       interface.RELIABLE_QOS)
         self.node.create_subscription(Float64MultiArray, interface.WHEEL_EFFORT_COMMAND_TOPIC,
                                       lambda m: self.commands.append((time.monotonic(), list(m.data))),
                                       interface.COMMAND_QOS)
 
-    def _on_diagnostics(self, msg):
+    def _on_all_diagnostics(self, msg):
         for s in msg.status:
-            self.status[s.name] = (s.level, s.message, {kv.key: kv.value for kv in s.values})
+            self.status[s.name] = (s.level, s.message, values(s))
 
     def values(self, suffix):
-        for name, (_, _, values) in self.status.items():
+        for name, (_, _, status_values) in self.status.items():
             if name.endswith(suffix):
-                return values
+                return status_values
         return {}
-
-    def spin_until(self, predicate, timeout_s, process=None):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.05)
-            if predicate():
-                return True
-            if process is not None and process.poll() is not None:
-                return False
-        return False
-
-    def set_parameter(self, node, name, value):
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter
-
-        client = self.node.create_client(SetParameters, f"/{node}/set_parameters")
-        assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"/{node}/set_parameters is not offered"
-        request = SetParameters.Request()
-        request.parameters = [Parameter(name, value=value).to_parameter_msg()]
-        future = client.call_async(request)
-        assert self.spin_until(future.done, REPLY_TIMEOUT_S), "no reply from set_parameters"
-        return future.result().results[0]
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture
-def client(ros_env):
-    c = Client(int(ros_env["ROS_DOMAIN_ID"]))
-    yield c
-    c.close()
+def client(graph_client):
+    return graph_client(Client)
 
 
 def test_the_stack_climbs_the_default_scenario_in_lockstep(run, tmp_path):
@@ -202,12 +141,12 @@ def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
     assert 3 <= len(postures) <= 3.0 * 10 + 3
 
     # Refused: nothing changes.
-    result = client.set_parameter("traction_controller", "controller", "bang_bang")
+    result = client.set_parameter("controller", "bang_bang", node="traction_controller")
     assert not result.successful and "fuzzy" in result.reason
     assert controller_is("fuzzy")
     # Switch while driving.
     switched_at = time.monotonic()
-    result = client.set_parameter("traction_controller", "controller", "pi")
+    result = client.set_parameter("controller", "pi", node="traction_controller")
     assert result.successful, result.reason
     assert client.spin_until(lambda: controller_is("pi"), REPLY_TIMEOUT_S, stack)
     # Commands keep coming after the switch (the loop is closed with the new controller).
@@ -222,7 +161,7 @@ def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
     nonzero_before = [c for t, c in client.commands if t > switched_at and any(abs(x) > 1e-9 for x in c)]
     assert nonzero_before, "PI commanded no torque"
     off_at = time.monotonic()
-    assert client.set_parameter("traction_controller", "controller", "off").successful
+    assert client.set_parameter("controller", "off", node="traction_controller").successful
     assert client.spin_until(lambda: controller_is("off"), REPLY_TIMEOUT_S, stack)
     settled = time.monotonic()
     assert client.spin_until(lambda: sum(1 for t, _ in client.commands if t > settled) > 20, REPLY_TIMEOUT_S, stack)

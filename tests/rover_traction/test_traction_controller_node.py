@@ -10,15 +10,13 @@ node documents.  Every wait is bounded by a deadline.
 """
 
 import math
-import shlex
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_modules, stop, values
 
 pytestmark = pytest.mark.ros
 
@@ -28,7 +26,6 @@ NODE = "traction_controller"
 STATUS_NAME = f"{NODE}: traction controller"
 START_TIMEOUT_S = 15.0   # process start, discovery and the first diagnostics
 REPLY_TIMEOUT_S = 10.0   # one service reply or one message
-EXIT_TIMEOUT_S = 10.0    # shutdown after SIGINT / SIGTERM
 ORACLE_ATOL = 1e-9       # N m: the node runs the same arithmetic as the oracle
 T0_NS = 1_000_000_000_000  # first sample stamp, 1000 s
 SAMPLE_NS = 20_000_000     # 20 ms between samples (the node's nominal period is 10 ms)
@@ -37,112 +34,42 @@ SAMPLE_NS = 20_000_000     # 20 ms between samples (the node's nominal period is
 @pytest.fixture
 def ros():
     """The modules under test, imported only when the ``ros`` marker let the test run."""
-    import rclpy
     from builtin_interfaces.msg import Time
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import Twist
-    from rcl_interfaces.srv import GetParameters, SetParameters
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter, parameter_value_to_python
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
     from rover_model.geometry import preset
-    from rover_msgs_py import interface
     from rover_traction.controller import WheelMeasurements, make_controller
     from rover_traction.fuzzy import FuzzyParams
     from rover_traction.pi import PIParams
 
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.rclpy, ns.SingleThreadedExecutor, ns.Parameter = rclpy, SingleThreadedExecutor, Parameter
-    ns.parameter_value_to_python, ns.Time = parameter_value_to_python, Time
-    ns.DiagnosticArray, ns.DiagnosticStatus = DiagnosticArray, DiagnosticStatus
-    ns.GetParameters, ns.SetParameters = GetParameters, SetParameters
-    ns.JointState, ns.Twist, ns.Float64MultiArray = JointState, Twist, Float64MultiArray
-    ns.iface, ns.preset = interface, preset
-    ns.WheelMeasurements, ns.make_controller = WheelMeasurements, make_controller
-    ns.PIParams, ns.FuzzyParams = PIParams, FuzzyParams
-    return ns
+    return ros_modules(Time=Time, JointState=JointState, Twist=Twist, Float64MultiArray=Float64MultiArray,
+                       preset=preset, WheelMeasurements=WheelMeasurements, make_controller=make_controller,
+                       PIParams=PIParams, FuzzyParams=FuzzyParams)
 
 
-@pytest.fixture
-def start_node(ros_env, ros_ws_install, tmp_path):
-    """Callable ``start_node(*ros_args) -> Popen`` running the installed executable like ``ros2 run``.
-
-    The process is bash exec'ing the executable, so its pid is the node's.  Output goes to files in
-    ``tmp_path``.  Every process still running at teardown is killed.
-    """
-    env = {k: v for k, v in ros_env.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
-    find_prefix = ("from ament_index_python.packages import get_package_prefix; "
-                   f"print(get_package_prefix({PACKAGE!r}))")
-    script = (f'. {shlex.quote(str(ros_ws_install / "setup.bash"))} && '
-              f'prefix="$({shlex.quote(sys.executable)} -c {shlex.quote(find_prefix)})" && '
-              f'exec "$prefix/lib/{PACKAGE}/{EXECUTABLE}" "$@"')
-    processes = []
-
-    def start(*ros_args):
-        args = ["--ros-args", *ros_args] if ros_args else []
-        index = len(processes)
-        out = open(tmp_path / f"node{index}.out", "w")
-        err = open(tmp_path / f"node{index}.err", "w")
-        process = subprocess.Popen(["bash", "-c", script, EXECUTABLE, *args], env=env,
-                                   cwd=tmp_path, stdout=out, stderr=err)
-        out.close()
-        err.close()
-        process.log = lambda: ((tmp_path / f"node{index}.out").read_text()
-                               + (tmp_path / f"node{index}.err").read_text())
-        processes.append(process)
-        return process
-
-    yield start
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-            process.wait(timeout=EXIT_TIMEOUT_S)
+start_node = node_fixture(PACKAGE, EXECUTABLE)
 
 
-class Client:
+class Client(GraphClient):
     """An rclpy node in a fresh context on the test's domain: the rover's sensors and its effort controller."""
 
-    def __init__(self, ros, domain_id):
+    def __init__(self, domain_id, ros):
+        super().__init__(domain_id, "traction_controller_test", target=NODE, spin_period_s=0.02,
+                         reply_timeout_s=REPLY_TIMEOUT_S)
         self.ros = ros
         iface = ros.iface
-        self.context = ros.rclpy.Context()
-        ros.rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = ros.rclpy.create_node("traction_controller_test", context=self.context)
-        self.executor = ros.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.commands = []   # (monotonic time, torques (6,))
-        self.statuses = []
-        self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                      iface.RELIABLE_QOS)
+        self.watch_status(STATUS_NAME)
         self.command_sub = self.node.create_subscription(ros.Float64MultiArray, iface.WHEEL_EFFORT_COMMAND_TOPIC,
                                                          self._on_command, iface.COMMAND_QOS)
         self.joint_states_pub = self.node.create_publisher(ros.JointState, iface.JOINT_STATES_TOPIC,
                                                            iface.RELIABLE_QOS)
         self.cmd_vel_pub = self.node.create_publisher(ros.Twist, iface.CMD_VEL_TOPIC, iface.COMMAND_QOS)
-        self._set = self.node.create_client(ros.SetParameters, f"/{NODE}/set_parameters")
-        self._get = self.node.create_client(ros.GetParameters, f"/{NODE}/get_parameters")
-
-    def _on_diagnostics(self, msg):
-        self.statuses += [s for s in msg.status if s.name == STATUS_NAME]
 
     def _on_command(self, msg):
         self.commands.append((time.monotonic(), np.array(msg.data, dtype=float)))
-
-    def spin_until(self, predicate, timeout_s, process=None):
-        """Spin until ``predicate()`` holds; False after ``timeout_s`` or once ``process`` has exited."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.ros.rclpy.spin_once(self.node, executor=self.executor, timeout_sec=0.02)
-            if predicate():
-                return True
-            if process is not None and process.poll() is not None:
-                return False
-        return False
 
     def wait_connected(self, process):
         """Wait until the node is up (a status) and every topic between us is matched."""
@@ -163,47 +90,15 @@ class Client:
         assert len(self.commands) == count + 1, "more than one command for one sample"
         return self.commands[-1][1]
 
-    def _call(self, client, request):
-        assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S), f"{client.srv_name} is not offered"
-        future = client.call_async(request)
-        assert self.spin_until(future.done, REPLY_TIMEOUT_S), f"no reply from {client.srv_name}"
-        return future.result()
-
-    def set_parameter(self, name, value):
-        """One ``SetParameters`` call (as ``ros2 param set``); the result of the parameter."""
-        request = self.ros.SetParameters.Request()
-        request.parameters = [self.ros.Parameter(name, value=value).to_parameter_msg()]
-        (result,) = self._call(self._set, request).results
-        return result
-
-    def get_parameters(self, *names):
-        """The node's values of ``names`` (``GetParameters``, as ``ros2 param get``)."""
-        request = self.ros.GetParameters.Request()
-        request.names = list(names)
-        return [self.ros.parameter_value_to_python(v) for v in self._call(self._get, request).values]
-
     def wait_status(self, process, level=None, **expected):
         """Spin until a status (of ``level``, if given) with the expected values arrives; return it."""
-        def matches(s):
-            return ((level is None or s.level == level)
-                    and all(_values(s).get(k) == v for k, v in expected.items()))
-        assert self.spin_until(lambda: any(matches(s) for s in self.statuses), START_TIMEOUT_S, process), (
-            f"no status with level {level!r} and {expected}; last: "
-            f"{[(s.level, s.message, _values(s)) for s in self.statuses[-2:]]}\n{process.log()}")
-        return next(s for s in reversed(self.statuses) if matches(s))
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.ros.rclpy.try_shutdown(context=self.context)
+        return super().wait_status(process, level, timeout_s=START_TIMEOUT_S, **expected)
 
 
 @pytest.fixture
-def client(ros, ros_env):
+def client(ros, graph_client):
     """A :class:`Client` on the domain of ``ros_env``, closed after the test."""
-    c = Client(ros, int(ros_env["ROS_DOMAIN_ID"]))
-    yield c
-    c.close()
+    return graph_client(Client, ros)
 
 
 def joint_state(ros, speeds, stamp_ns):
@@ -218,20 +113,6 @@ def joint_state(ros, speeds, stamp_ns):
     msg.velocity = [math.nan, math.nan] + [float(speeds[i]) for i in order] + [math.nan, math.nan]
     msg.effort = [math.nan, math.nan] + [0.0] * 6 + [math.nan, math.nan]
     return msg
-
-
-def _values(status):
-    return {kv.key: kv.value for kv in status.values}
-
-
-def _stop(process, signum):
-    process.send_signal(signum)
-    try:
-        code = process.wait(timeout=EXIT_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"the node did not exit within {EXIT_TIMEOUT_S} s of {signal.Signals(signum).name}")
-    assert code == 0, f"exit code {code} after {signal.Signals(signum).name}:\n{process.log()}"
-    assert "Traceback" not in process.log(), process.log()
 
 
 class Oracle:
@@ -296,7 +177,7 @@ def test_oracle_switching_gains_restarts_and_sigint(ros, client, start_node, ros
     client.wait_connected(node)
     status = client.wait_status(node, ros.DiagnosticStatus.WARN, controller="fuzzy")
     assert "waiting for /joint_states" in status.message
-    assert list(_values(status))[:2] == list(ros.iface.CONTROLLER_DIAGNOSTIC_KEYS)
+    assert list(values(status))[:2] == list(ros.iface.CONTROLLER_DIAGNOSTIC_KEYS)
 
     # The declared defaults are the installed parameter file's values.
     import yaml
@@ -337,7 +218,7 @@ def test_oracle_switching_gains_restarts_and_sigint(ros, client, start_node, ros
     stamp += SAMPLE_NS
     torques = run(8)
     status = client.wait_status(node, ros.DiagnosticStatus.OK, controller="pi", switches="1")
-    assert float(_values(status)["period_s"]) == pytest.approx(0.02, abs=1e-12)
+    assert float(values(status)["period_s"]) == pytest.approx(0.02, abs=1e-12)
     assert "switched traction controller from 'fuzzy' to 'pi'" in node.log()
 
     # (3) Invalid values are refused with a reason and change nothing.
@@ -385,7 +266,7 @@ def test_oracle_switching_gains_restarts_and_sigint(ros, client, start_node, ros
     client.wait_status(node, ros.DiagnosticStatus.OK, controller="off", switches="3")
 
     # (7) SIGINT: a clean exit.
-    _stop(node, signal.SIGINT)
+    stop(node, signal.SIGINT)
 
 
 def test_cmd_vel_bad_samples_watchdog_and_sigterm(ros, client, start_node, ros_ws_install):
@@ -423,8 +304,8 @@ def test_cmd_vel_bad_samples_watchdog_and_sigterm(ros, client, start_node, ros_w
         inner = right if w > 0 else ~right
         assert (desired[inner] < desired[~inner]).all() and (torques[inner] < torques[~inner]).all()
     status = client.wait_status(node, ros.DiagnosticStatus.OK, steps="8")
-    assert float(_values(status)["desired_right_rad_s"]) == pytest.approx(desired[0], abs=1e-12)
-    assert float(_values(status)["desired_left_rad_s"]) == pytest.approx(desired[3], abs=1e-12)
+    assert float(values(status)["desired_right_rad_s"]) == pytest.approx(desired[0], abs=1e-12)
+    assert float(values(status)["desired_left_rad_s"]) == pytest.approx(desired[3], abs=1e-12)
 
     # A non-finite /cmd_vel is ignored: the previous one stays in force.
     bad = ros.Twist()
@@ -490,16 +371,9 @@ def test_cmd_vel_bad_samples_watchdog_and_sigterm(ros, client, start_node, ros_w
     assert "commanding zero torque" in node.log()
 
     # (4) SIGTERM: a clean exit.
-    _stop(node, signal.SIGTERM)
+    stop(node, signal.SIGTERM)
 
 
 def test_invalid_start_value_stops_with_reason(start_node):
     node = start_node("-p", "controller:=bangbang")
-    try:
-        code = node.wait(timeout=START_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        pytest.fail("the node kept running with controller:=bangbang")
-    assert code == 1
-    log = node.log()
-    assert "unknown traction controller 'bangbang'" in log, log
-    assert "Traceback" not in log, log
+    assert_refused_at_start(node, START_TIMEOUT_S, "unknown traction controller 'bangbang'")
