@@ -387,6 +387,7 @@ def _advance_kernel_source(token):
         n_rows = rows.shape[0]
         tau = np.empty(6)
         current = np.empty(6)
+        env_slope = np.empty(6)
         mu_eff = np.empty(6)
         gain = np.empty(6)
         out_n = np.empty(6)
@@ -413,6 +414,9 @@ def _advance_kernel_source(token):
                 i_max = w[_W_I_MAX, j]
                 cur = _np_clip(cmd / p[k, _P_K_OUT + j], -i_max * envelope, i_max * envelope)
                 current[j] = cur
+                limited = (cmd * om > 0.0 and envelope > 0.0 and envelope < 1.0
+                           and abs(cmd / p[k, _P_K_OUT + j]) > i_max * envelope)
+                env_slope[j] = p[k, _P_K_OUT + j] * i_max / w[_W_OMEGA_MAX, j] if limited else 0.0
                 friction = p[k, _P_TAU_C + j] * _np_sign(om) if abs(om) > 1e-6 else 0.0
                 tau[j] = p[k, _P_K_OUT + j] * cur - p[k, _P_VISC + j] * om - friction
                 f[k, _F_COMMAND + j] = cmd
@@ -454,7 +458,7 @@ def _advance_kernel_source(token):
             for j in range(6):
                 stick = new_states[j] == _STICK
                 h = p[k, _P_TAU_C + j] * abs(gain[j]) if stick else 0.0
-                d = p[k, _P_VISC + j] * gain[j] * gain[j] if stick else 0.0
+                d = (p[k, _P_VISC + j] + env_slope[j]) * gain[j] * gain[j] if stick else 0.0
                 hold = h if j == 0 else hold + h
                 damping = d if j == 0 else damping + d
             hold = hold / r
@@ -903,6 +907,12 @@ class RoverSimulator:
         envelope = np.where(command * omega > 0.0, np.clip(1.0 - np.abs(omega) / self._omega_max, 0.0, 1.0), 1.0)
         current = np.clip(command / k_out, -self._i_max * envelope, self._i_max * envelope)
         tau_motor = k_out * current
+        # Where the envelope limits the current, the motor's torque falls with the speed at k i_max / w_max
+        # (N m s/rad): as stiff as the viscous friction, so it joins the implicit damping below (explicitly, the
+        # rover at the speed limit would jump between two speeds every period).
+        limited = ((command * omega > 0.0) & (envelope > 0.0) & (envelope < 1.0)
+                   & (np.abs(command / k_out) > self._i_max * envelope))
+        env_slope = np.where(limited, k_out * self._i_max / self._omega_max, 0.0)
         moving = np.abs(omega) > 1e-6
         # Turning wheels lose the viscous and Coulomb friction (5-1); at rest the Coulomb friction is a reserve
         # that holds the drive train against the net force (below).
@@ -926,7 +936,7 @@ class RoverSimulator:
         # The gear heads' viscous friction makes the rover's speed stiff (time constant m r^2 / (6 b) of a few
         # milliseconds): it is integrated implicitly, its force at the new speed -c (v_new - v) added to the
         # explicit net force.
-        damping = np.sum(np.where(stick, visc * gain * gain, 0.0), -1) / (r * r)
+        damping = np.sum(np.where(stick, (visc + env_slope) * gain * gain, 0.0), -1) / (r * r)
         drive = np.where(at_rest, force - np.sign(force) * hold, force)
         acc = np.where(at_rest & (np.abs(force) <= hold), 0.0, drive / (mass + damping * dt))
         acc = np.where(ok & act, acc, 0.0)

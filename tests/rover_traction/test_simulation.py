@@ -228,3 +228,28 @@ def test_zero_torque_after_driving_brings_the_rover_to_rest(rate_hz, compiled, m
     assert sim.v[0] == 0.0
     assert_allclose(sim.omega, 0.0, atol=0.0)
     assert_allclose(sim.s, s_rest, atol=0.0)
+
+
+@pytest.mark.parametrize("compiled", ["1", "0"])
+def test_a_rover_driven_at_the_speed_limit_settles(compiled, monkeypatch):
+    """Large constant torques drive the wheels into the supply-voltage envelope (8 rpm); the motors' torque falls
+    with speed there as steeply as a viscous friction, and the rover must settle at one speed below the limit, not
+    jump between two speeds every period."""
+    import rover_traction.simulation as simulation
+
+    monkeypatch.setattr(simulation, "_COMPILED_STEP", simulation._COMPILED_STEP and compiled == "1")
+    task = make_task("flat")
+    sim = simulation.RoverSimulator(task, control_rate_hz=100.0, randomisation=QUIET, sensors=EXACT_SENSORS,
+                                    hold_start=False)
+    torques = np.array([0.30, 0.32, 0.28, 0.31, 0.29, 0.33])
+    speeds, outputs = [], []
+    for _ in range(300):
+        sim.sample_tachometers()
+        sim.advance(torques)
+        speeds.append(sim.omega[0].copy())
+        outputs.append(sim.tau_out[0].copy())
+    speeds, outputs = np.array(speeds[-50:]), np.array(outputs[-50:])
+    assert_allclose(speeds, np.broadcast_to(speeds[-1], speeds.shape), atol=1e-9)
+    assert_allclose(outputs, np.broadcast_to(outputs[-1], outputs.shape), atol=1e-9)
+    omega_max = min(m.max_output_speed_rad_s for m in task.motors)
+    assert 0.5 * omega_max < speeds[-1].min() and speeds[-1].max() < omega_max
