@@ -155,9 +155,11 @@ def main(argv=None) -> int:
                 print("bench_ros_loop: the lockstep stack did not start", file=sys.stderr)
                 return 1
             t0, s0 = time.perf_counter(), probe.sim_time()
+            cpu0 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
             probe.spin_until(lambda: probe.sim_time() >= s0 + args.lockstep_sim_s
                              or probe.sim.get("outcome") not in (None, "running"), args.lockstep_sim_s * 10 + 60)
             t1, s1 = time.perf_counter(), probe.sim_time()
+            cpu1 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
         finally:
             _stop(procs)
         rtf = (s1 - s0) / (t1 - t0)
@@ -165,6 +167,8 @@ def main(argv=None) -> int:
               f"{t1 - t0:.1f} s wall = {rtf:.1f}x real time  (target >= 10x: "
               f"{'MET' if rtf >= 10 else 'MISSED'}, ratio {rtf / 10:.2f})")
         ok &= rtf >= 10
+        print("  CPU in lockstep: " + ", ".join(f"{name} {100 * (cpu1[name] - cpu0[name]) / (t1 - t0):.0f} %"
+                                                for name in procs))
 
         # 2. Real time.
         probe.sim, probe.samples, probe.commands = {}, [], []

@@ -91,6 +91,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -419,8 +420,12 @@ class ForceEstimator(Node):
         for topic, callback in ((TERRAIN_TOPIC, self._on_terrain), (POSTURE_TOPIC, self._on_pose),
                                 (JOINT_STATES_TOPIC, self._on_joint_state)):
             self.create_subscription(TOPICS[topic].msg_type, topic, callback, TOPICS[topic].qos)
-        self._timer = self.create_timer(1.0 / self._p["rate_hz"], self._on_timer)
-        self._diagnostics_timer = self.create_timer(self._p["diagnostics_period_s"], self._publish_diagnostics)
+        # Timers on the steady clock: rate_hz is a budget of wall time (a lockstep simulation running faster than
+        # real time must not make the node solve more often), and a paused /clock must not silence the status.
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self.create_timer(1.0 / self._p["rate_hz"], self._on_timer, clock=self._steady)
+        self._diagnostics_timer = self.create_timer(self._p["diagnostics_period_s"], self._publish_diagnostics,
+                                                    clock=self._steady)
         self.get_logger().info(
             f"estimating wheel forces of geometry {self.geometry.name!r} ({self.geometry.total_mass_kg:g} kg), "
             f"contact model {self._p['contact_model']!r}, mu_static {self._p['mu_static']:g}, mu_dynamic "
@@ -470,10 +475,11 @@ class ForceEstimator(Node):
         self._changed = True
         if "rate_hz" in names:
             self.destroy_timer(self._timer)
-            self._timer = self.create_timer(1.0 / self._p["rate_hz"], self._on_timer)
+            self._timer = self.create_timer(1.0 / self._p["rate_hz"], self._on_timer, clock=self._steady)
         if "diagnostics_period_s" in names:
             self.destroy_timer(self._diagnostics_timer)
-            self._diagnostics_timer = self.create_timer(self._p["diagnostics_period_s"], self._publish_diagnostics)
+            self._diagnostics_timer = self.create_timer(self._p["diagnostics_period_s"], self._publish_diagnostics,
+                                                        clock=self._steady)
         if "input_timeout_s" in names:
             self._energy.max_gap_s = self._p["input_timeout_s"]
         if "terrain_marker_max_points" in names:

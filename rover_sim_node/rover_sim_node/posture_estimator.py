@@ -85,6 +85,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -299,8 +300,12 @@ class PostureEstimator(Node):
         for timer in (self._estimate_timer, self._diagnostics_timer):
             if timer is not None:
                 self.destroy_timer(timer)
-        self._estimate_timer = self.create_timer(1.0 / self._param("rate_hz"), self._estimate_newest)
-        self._diagnostics_timer = self.create_timer(self._param("diagnostics_period_s"), self._publish_diagnostics)
+        # Both on the steady clock: rate_hz is a budget of wall time (a lockstep simulation running 10x faster than
+        # real time must not make the node solve 10x more often), and a paused /clock must not silence the status.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._estimate_timer = self.create_timer(1.0 / self._param("rate_hz"), self._estimate_newest, clock=steady)
+        self._diagnostics_timer = self.create_timer(self._param("diagnostics_period_s"), self._publish_diagnostics,
+                                                    clock=steady)
 
     # ------------------------------------------------------------------------------------------ inputs
     def _now_ns(self) -> int:

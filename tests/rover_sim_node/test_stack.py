@@ -124,8 +124,13 @@ def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
         for info in publishers:
             assert info.qos_profile.reliability == spec.qos.reliability, (spec.name, info.node_name)
             assert info.qos_profile.durability == spec.qos.durability, (spec.name, info.node_name)
-    diagnostics_nodes = {i.node_name for i in client.node.get_publishers_info_by_topic(iface.DIAGNOSTICS_TOPIC)}
-    assert {"terrain_server", "sim", "traction_controller", "posture_estimator", "force_estimator"} <= diagnostics_nodes
+    nodes = {"terrain_server", "sim", "traction_controller", "posture_estimator", "force_estimator"}
+
+    def diagnostics_nodes():
+        return {i.node_name for i in client.node.get_publishers_info_by_topic(iface.DIAGNOSTICS_TOPIC)}
+
+    # Node names reach the graph a little after the endpoints: wait for them.
+    assert client.spin_until(lambda: nodes <= diagnostics_nodes(), START_TIMEOUT_S, stack), diagnostics_nodes()
     # Rates at 1x real time: one sample and one command per 10 ms control period; estimates at most 10 Hz.
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
