@@ -76,9 +76,9 @@ Unlike the thesis's algorithm (figure 4-1), which lifts a wheel as soon as the s
 negative normal force, a wheel whose own traction would unload it slips first: its traction falls with its load,
 so a wheel cannot lift itself.
 
-:func:`planar_response_one` is the same search for one side in Python floats, and :func:`side_response_kernel` the
-same again in a form numba compiles (:func:`compiled_side_response`), for the closed-loop simulator's compiled
-step; all three give the same answers to the last bit.
+:func:`side_response_kernel` is the same search for one side in scalars, in a form numba compiles
+(:func:`compiled_side_response`) for the closed-loop simulator's compiled step; :func:`planar_response_one` checks
+one side's inputs and runs it. Both give :func:`planar_response`'s answers to the last bit.
 
 Thesis equations 4-2/4-3 (the matrix M and vector X) print ``+F_z^i z_x`` in the third row and omit ``F_z^i``
 from the second; both disagree with 3-28/3-29 and B-1, which this module follows.
@@ -969,14 +969,16 @@ def _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius
 def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius_m, torques_nm, force_z_n,
                         moment_y_nm, mu_static, mu_dynamic, wheel_inertia_kgm2=None, hint=None, *,
                         rtol: float = CONSISTENCY_RTOL) -> SideResponse:
-    """:func:`planar_response` for one side, in plain Python floats (a fast path for single-rover loops).
+    """:func:`planar_response` for one side, with plain Python floats in and out (a path for single-rover loops).
 
-    Gives the same answer as :func:`planar_response` on the same side (same equations, consistency tests,
-    tolerances and order of preference; the arithmetic follows it operation for operation), at a fraction of
-    its per-call cost: the per-side coefficients are formed once, each state combination's system (at most
-    3 x 3) is solved by Cramer's rule in scalars, a solve shared by several combinations is done once, and a
-    combination whose slip opposes its wheel's torque by more than the tolerance is skipped, since it cannot be
-    consistent. When no combination is consistent, every one is evaluated for the least-violation answer.
+    Checks its inputs and runs :func:`side_response_kernel` (the numba-compiled one once
+    :func:`compiled_side_response` has built it in this process, else the same function as Python): the same
+    equations, consistency tests, tolerances and order of preference as :func:`planar_response`, with the
+    arithmetic following it operation for operation, so the answers are identical. The per-side coefficients are
+    formed once, each state combination's system (at most 3 x 3) is solved by Cramer's rule in scalars, a solve
+    shared by several combinations is done once, and a combination whose slip opposes its wheel's torque by more
+    than the tolerance is skipped, since it cannot be consistent. When no combination is consistent, every one is
+    evaluated for the least-violation answer.
 
     Parameters
     ----------
@@ -1036,7 +1038,7 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
             raise StaticsError("wheel_inertia_kgm2 must be > 0")
     if not (math.isfinite(rtol) and rtol >= 0.0):
         raise StaticsError(f"rtol must be a finite number >= 0; got {rtol!r}")
-    first = None
+    combo = -1
     if hint is not None:
         try:
             h1, h2, h3 = hint
@@ -1045,212 +1047,16 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
             raise StaticsError(f"hint must be three wheel states (WheelState values 0 to 3); got {hint!r}") from exc
         if not (0 <= h1 <= 3 and 0 <= h2 <= 3 and 0 <= h3 <= 3):
             raise StaticsError(f"hint must be three wheel states (WheelState values 0 to 3); got {hint!r}")
-        first = _RANK[16 * h1 + 4 * h2 + h3]
-
-    # Geometry (as _Lever and PlanarSide do it).
-    s1, s2, s3 = math.sin(a1), math.sin(a2), math.sin(a3)
-    c1, c2, c3 = math.cos(a1), math.cos(a2), math.cos(a3)
-    u1x, u1z, u2x, u2z, u3x, u3z = p1x - qx, p1z - qz, p2x - qx, p2z - qz, p3x - qx, p3z - qz
-    wx, wz = rx - qx, rz - qz
-    length = max(math.sqrt(u1x * u1x + u1z * u1z), math.sqrt(u2x * u2x + u2z * u2z),
-                 math.sqrt(u3x * u3x + u3z * u3z), math.sqrt(wx * wx + wz * wz))
-    ns1, ns2, ns3 = -s1, -s2, -s3                          # x'' components of the normals
-    # Reduced balances kN N + kT T = r0 (rows: z'' force, rocker moment, bogie moment), one column per wheel.
-    kn1, kn2, kn3 = ((c1, wz * ns1 + (u1x * c1 - u1z * ns1), 0.0), (c2, wz * ns2, u2x * c2 - u2z * ns2),
-                     (c3, wz * ns3, u3x * c3 - u3z * ns3))
-    kt = ((s1, wz * c1 + (u1x * s1 - u1z * c1), 0.0), (s2, wz * c2, u2x * s2 - u2z * c2),
-          (s3, wz * c3, u3x * s3 - u3z * c3))
-    r0 = (-fz, my - wx * fz, 0.0)
-    ts1, ts2, ts3 = tau1 / radius, tau2 / radius, tau3 / radius
-    ts = (ts1, ts2, ts3)
-    eps = rtol * max(max(abs(fz), abs(my) / max(length, _TINY), max(abs(ts1), abs(ts2), abs(ts3))), _TINY)
-    # Right-hand-side terms of a sticking wheel, kT T with T = tau / r, per row.
-    (t10, t11, t12), (t20, t21, t22), (t30, t31, t32) = kt
-    stick_rhs = ((t10 * ts1, t11 * ts1, t12 * ts1), (t20 * ts2, t21 * ts2, t22 * ts2),
-                 (t30 * ts3, t31 * ts3, t32 * ts3))
-    # System columns per wheel and law (stick, slip+, slip-, no traction); slip columns made when needed.
-    cols = ([kn1, None, None, kn1], [kn2, None, None, kn2], [kn3, None, None, kn3])
-    # A slip against the torque (beyond the tolerance) cannot be consistent: its violation is at least
-    # |tau / r| / (1 + mu_d) whatever N is. Combinations with one are skipped in the search.
-    forbidden = 0
-    margin = eps * 1.000001
-    bound = (1.0 + md1) * margin
-    forbidden |= 2 if ts1 > bound else 1 if ts1 < -bound else 0
-    bound = (1.0 + md2) * margin
-    forbidden |= 8 if ts2 > bound else 4 if ts2 < -bound else 0
-    bound = (1.0 + md3) * margin
-    forbidden |= 32 if ts3 > bound else 16 if ts3 < -bound else 0
-
-    cache = [0] * len(_SPECS)                              # 0: not solved; None: ill-posed; else N per wheel
-
-    def column(i, law):
-        n0, n1, n2 = cols[i][0]
-        m = mu_d[i]
-        t0, t1, t2 = kt[i]
-        g0, g1, g2 = m * t0, m * t1, m * t2
-        col = (n0 + g0, n1 + g1, n2 + g2) if law == _SLIP_FORWARD else (n0 - g0, n1 - g1, n2 - g2)
-        cols[i][law] = col
-        return col
-
-    def solve(sid):
-        rows, contact, laws, sticking = _SPECS[sid]
-        m = len(contact)
-        if m == 3:
-            l0, l1, l2 = laws
-            k00, k10, k20 = cols[0][l0] or column(0, l0)
-            k01, k11, k21 = cols[1][l1] or column(1, l1)
-            k02, k12, k22 = cols[2][l2] or column(2, l2)
-            b0, b1, b2 = r0
-            for i in sticking:
-                si = stick_rhs[i]
-                b0 -= si[0]
-                b1 -= si[1]
-                b2 -= si[2]
-            d0 = k11 * k22 - k12 * k21
-            d1 = k12 * k20 - k10 * k22
-            d2 = k10 * k21 - k11 * k20
-            det = k00 * d0 + k01 * d1 + k02 * d2
-            size = (math.sqrt(k00 * k00 + k10 * k10 + k20 * k20) * math.sqrt(k01 * k01 + k11 * k11 + k21 * k21)
-                    * math.sqrt(k02 * k02 + k12 * k12 + k22 * k22))
-            if not abs(det) > 1e-12 * size:
-                out = None
-            else:
-                out = ((b0 * d0 + k01 * (k12 * b2 - b1 * k22) + k02 * (b1 * k21 - k11 * b2)) / det,
-                       (k00 * (b1 * k22 - k12 * b2) + b0 * d1 + k02 * (k10 * b2 - b1 * k20)) / det,
-                       (k00 * (k11 * b2 - b1 * k21) + k01 * (b1 * k20 - k10 * b2) + b0 * d2) / det)
-        elif m == 2:
-            e0, e1 = rows
-            i0, i1 = contact
-            l0, l1 = laws
-            ca = cols[i0][l0] or column(i0, l0)
-            cb = cols[i1][l1] or column(i1, l1)
-            k00, k10, k01, k11 = ca[e0], ca[e1], cb[e0], cb[e1]
-            b0, b1 = r0[e0], r0[e1]
-            for i in sticking:
-                si = stick_rhs[i]
-                b0 -= si[e0]
-                b1 -= si[e1]
-            det = k00 * k11 - k01 * k10
-            size = math.sqrt(k00 * k00 + k10 * k10) * math.sqrt(k01 * k01 + k11 * k11)
-            if not abs(det) > 1e-12 * size:
-                out = None
-            else:
-                out = ((b0 * k11 - k01 * b1) / det, (k00 * b1 - b0 * k10) / det)
-        else:
-            i0, l0 = contact[0], laws[0]
-            det = (cols[i0][l0] or column(i0, l0))[0]
-            b0 = r0[0]
-            for i in sticking:
-                b0 -= stick_rhs[i][0]
-            out = (b0 / det,) if abs(det) > 1e-12 * math.sqrt(det * det) else None
-        cache[sid] = out
-        return out
-
-    def holds(plan):
-        """Whether the combination of ``plan`` is consistent (every violation at most ``eps``)."""
-        sid = plan[2]
-        if sid is not None:
-            x = cache[sid]
-            if x == 0:
-                x = solve(sid)
-            if x is None:
-                return False
-        for i, s, cid, pos in plan[3]:
-            if s == _STICK:
-                n = x[pos]
-                if abs(ts[i]) - mu_s[i] * n > eps or -n > eps:
-                    return False
-            elif s == _LIFTED:
-                xh = cache[cid]
-                if xh == 0:
-                    xh = solve(cid)
-                if xh is None or xh[pos] > eps:
-                    return False
-            else:
-                n = x[pos]
-                if -n > eps or (mu_d[i] * n - ts[i] if s == _SLIP_FORWARD else mu_d[i] * n + ts[i]) > eps:
-                    return False
-        return True
-
-    def total_violation(plan):
-        """Sum over the wheels of the violations of ``plan``, each capped at 1e300 (as planar_response)."""
-        sid = plan[2]
-        x = None
-        if sid is not None:
-            x = cache[sid]
-            if x == 0:
-                x = solve(sid)
-            if x is None:
-                return 3e300
-        total = 0.0
-        for i, s, cid, pos in plan[3]:
-            if s == _LIFTED:
-                xh = cache[cid]
-                if xh == 0:
-                    xh = solve(cid)
-                v = math.inf if xh is None else xh[pos]
-            else:
-                n = x[pos]
-                if s == _STICK:
-                    v = max(abs(ts[i]) - mu_s[i] * n, -n)
-                elif s == _SLIP_FORWARD:
-                    v = max(-n, mu_d[i] * n - ts[i])
-                else:
-                    v = max(-n, mu_d[i] * n + ts[i])
-            total += min(max(v, 0.0), 1e300)
-        return total
-
-    # Search: the hint first, then (if it holds) only the combinations preferred to it, else all in order.
-    chosen = None
-    last = len(_PLANS)
-    if first:
-        plan = _PLANS[first]
-        if not plan[4] & forbidden and holds(plan):
-            chosen, last = first, first
-    if holds(_PLANS[0]):
-        chosen = 0
-    else:
-        for k in range(1, last):
-            plan = _PLANS[k]
-            if k != first and not plan[4] & forbidden and holds(plan):
-                chosen = k
-                break
-    consistent = chosen is not None
-    if not consistent:                                     # least total violation, first in preference order
-        best = math.inf
-        for k, plan in enumerate(_PLANS):
-            total = total_violation(plan)
-            if total < best:
-                best, chosen = total, k
-
-    combo, states, sid, checks, _ = _PLANS[chosen]
-    x = cache[sid] if sid is not None else None
-    n1 = n2 = n3 = 0.0
-    if x:
-        normal = [0.0, 0.0, 0.0]
-        for i, s, cid, pos in checks:
-            if s != _LIFTED:
-                normal[i] = x[pos]
-        n1, n2, n3 = normal
-    w1, w2, w3 = states
-    f1 = ts1 if w1 == _STICK else mu_d[0] * n1 if w1 == _SLIP_FORWARD else -mu_d[0] * n1 if w1 == _SLIP_BACKWARD \
-        else 0.0
-    f2 = ts2 if w2 == _STICK else mu_d[1] * n2 if w2 == _SLIP_FORWARD else -mu_d[1] * n2 if w2 == _SLIP_BACKWARD \
-        else 0.0
-    f3 = ts3 if w3 == _STICK else mu_d[2] * n3 if w3 == _SLIP_FORWARD else -mu_d[2] * n3 if w3 == _SLIP_BACKWARD \
-        else 0.0
-    f1x, f1z = f1 * c1 + n1 * ns1, f1 * s1 + n1 * c1
-    f2x, f2z = f2 * c2 + n2 * ns2, f2 * s2 + n2 * c2
-    f3x, f3z = f3 * c3 + n3 * ns3, f3 * s3 + n3 * c3
-    fx = -(f1x + f2x + f3x)
-    rocker_ccw = (u1x * f1z - u1z * f1x) + (wx * fz - wz * fx) - my
-    bogie_ccw = (u2x * f2z - u2z * f2x) + (u3x * f3z - u3z * f3x)
-    accel = None
-    if inertia is not None:
-        accel = (0.0 if w1 == _STICK else (tau1 - radius * f1) / inertia[0],
-                 0.0 if w2 == _STICK else (tau2 - radius * f2) / inertia[1],
-                 0.0 if w3 == _STICK else (tau3 - radius * f3) / inertia[2])
-    return SideResponse((n1, n2, n3), (f1, f2, f3), fx, states, accel, (-rocker_ccw, -bogie_ccw), consistent)
+        combo = 16 * h1 + 4 * h2 + h3
+    i1, i2, i3 = inertia if inertia is not None else (1.0, 1.0, 1.0)
+    kernel = _compiled_state.get("kernel") or side_response_kernel
+    out = kernel(p1x, p1z, p2x, p2z, p3x, p3z, a1, a2, a3, qx, qz, rx, rz, radius, tau1, tau2, tau3, fz, my,
+                 ms1, ms2, ms3, md1, md2, md3, i1, i2, i3, combo, float(rtol))
+    out = tuple(float(v) for v in out)
+    states = (WheelState(int(out[7])), WheelState(int(out[8])), WheelState(int(out[9])))
+    accel = (out[10], out[11], out[12]) if inertia is not None else None
+    return SideResponse((out[0], out[1], out[2]), (out[3], out[4], out[5]), out[6], states, accel,
+                        (out[13], out[14]), out[15] == 1.0)
 
 
 # -------------------------------------------------------------------------------------------------- one side, compiled
