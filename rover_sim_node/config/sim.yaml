@@ -25,5 +25,6 @@ sim:
     command_timeout_s: 0.1          # commands older than this (simulated s) give zero torques, in [0.001, 10]
     lockstep_timeout_s: 1.0         # lockstep: wall s to wait for an answer before a zero-torque step, in [0.001, 60]
     on_finish: "hold"               # at the trial's end: hold (stop, keep reporting) or reset (restart the trial)
+    clock_period_s: 0.0             # simulated s between /clock messages (0: every step), in [0, 1]
     # --- start-up (read-only)
     start_paused: false             # start paused; resume with /sim/pause (std_srvs/srv/SetBool, data false)

@@ -205,6 +205,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("start_paused", False, "start paused (resume with /sim/pause false)", read_only=True),
     ParameterSpec("on_finish", "hold", "when the trial ends: hold (stop and keep reporting the outcome) or "
                   "reset (restart the trial)"),
+    ParameterSpec("clock_period_s", 0.0, "simulated seconds between /clock messages (0: every step); every "
+                  "sample's stamp is exact whatever this is, only the nodes' clocks advance in these steps",
+                  (0.0, 1.0)),
 )
 #: Default value of every parameter by name.
 PARAMETER_DEFAULTS: Mapping[str, Any] = MappingProxyType({p.name: p.default for p in PARAMETERS})
@@ -212,7 +215,8 @@ PARAMETER_DEFAULTS: Mapping[str, Any] = MappingProxyType({p.name: p.default for 
 MODEL_PARAMETERS = ("scenario", "custom_slope_deg", "custom_step_height_m", "geometry", "mu_static", "mu_dynamic",
                     "seed", "randomise", "tach_noise_sd_rad_s", "tach_resolution_rad_s", "tach_rate_hz",
                     "pot_noise_sd_rad", "accel_noise_sd_m_s2", "control_rate_hz")
-_PACING_PARAMETERS = ("real_time_factor", "lockstep", "command_timeout_s", "lockstep_timeout_s", "on_finish")
+_PACING_PARAMETERS = ("real_time_factor", "lockstep", "command_timeout_s", "lockstep_timeout_s", "on_finish",
+                      "clock_period_s")
 _SPECS = {p.name: p for p in PARAMETERS}
 
 
@@ -413,6 +417,7 @@ class SimNode(Node):
         self._readings = None                # the sample of the current step (taken once per step)
         self._sampled_step = -1
         self._published_step = -1            # step of the last sample published in this trial (-1: none)
+        self._clock_published_s = -math.inf  # /clock of the last Clock message
         self._answer_pending = False         # lockstep: a command answered the last sample while paused
         self._outcome_reported = False
         self._watchdog_state = _NO_COMMAND   # as last logged
@@ -654,7 +659,10 @@ class SimNode(Node):
         rd = self._sample()
         clock_s = self._clock_s
         stamp = stamp_from_seconds(clock_s)
-        self._pubs[CLOCK_TOPIC].publish(clock_message(stamp))
+        due = self._clock_published_s + self._value("clock_period_s") - 1e-9
+        if clock_s >= due or clock_s < self._clock_published_s:
+            self._pubs[CLOCK_TOPIC].publish(clock_message(stamp))
+            self._clock_published_s = clock_s
         sd = self._sim.sensors.accel_noise_sd_m_s2
         try:
             messages = {

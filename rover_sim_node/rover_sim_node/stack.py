@@ -152,7 +152,11 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> 
     list of NodeLaunch
     """
     sim_time = {"use_sim_time": True}
-    sim = {"scenario": options.scenario, "geometry": options.geometry, "lockstep": bool(options.lockstep),
+    # In lockstep /clock goes out every 0.05 simulated s rather than every step: each Clock message wakes every
+    # node that uses sim time, and those wake-ups, not the physics, bound the lockstep rate. Sample stamps stay
+    # exact; only the nodes' own clocks (ages, status stamps) advance in 0.05 s steps.
+    sim = {"clock_period_s": 0.05 if options.lockstep else 0.0,
+           "scenario": options.scenario, "geometry": options.geometry, "lockstep": bool(options.lockstep),
            "real_time_factor": float(options.real_time_factor), "control_rate_hz": float(options.control_rate_hz),
            "randomise": bool(options.randomise), "seed": int(options.seed)}
     estimators = {**sim_time, "geometry": options.geometry, "contact_model": options.contact_model,
