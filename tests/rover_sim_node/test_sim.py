@@ -397,3 +397,26 @@ def test_outcome_is_held_or_restarts_the_trial(ros, client, start_sim):
     client.wait_status(process, after=len(client.statuses), resets="2")
     assert len(joints) > held
     stop(process, signal.SIGINT)
+
+
+def test_clock_period_thins_clock_but_not_the_samples(ros, client, start_sim):
+    """With clock_period_s = 0.05 at 100 Hz, /clock goes out every fifth step; every step still has its sample,
+    stamped exactly."""
+    iface = ros.iface
+    process = start_sim("-p", "scenario:=flat", "-p", "lockstep:=true", "-p", "start_paused:=true",
+                        "-p", "lockstep_timeout_s:=30.0", "-p", "clock_period_s:=0.05")
+    client.wait_connected(process)
+    client.wait_status(process, ros.DiagnosticStatus.OK, paused="true", steps="0")
+    client.answering = True
+    assert client.call_service(iface.SIM_PAUSE_SERVICE, data=False).success
+    joints = client.received[iface.JOINT_STATES_TOPIC]
+    assert client.spin_until(lambda: len(joints) >= 51, 3 * REPLY_TIMEOUT_S, process), process.log()
+    client.answering = False
+    stamps = [ros.conv.seconds_from_stamp(m.header.stamp) for m in joints[:51]]
+    assert_allclose(np.diff(stamps), 0.01, atol=1e-9)
+    clock = [ros.conv.seconds_from_stamp(m.clock) for m in client.received[iface.CLOCK_TOPIC]]
+    clock = [c for c in clock if c <= stamps[-1] + 1e-9]
+    # /clock is best effort: allow a lost message, but never one closer than the period to the previous.
+    assert 9 <= len(clock) <= 11, clock
+    assert np.all(np.diff(clock) >= 0.05 - 1e-9), clock
+    assert_allclose(np.asarray(clock) / 0.05, np.round(np.asarray(clock) / 0.05), atol=1e-6)
