@@ -434,9 +434,11 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
             if progress_period_s > 0 and now - last_progress >= progress_period_s:
                 last_progress = now
                 if sim:
+                    rtf = _number(sim.get("real_time_factor"))
                     echo(f"stack: t = {sim_time:6.1f} s  distance {(_number(sim.get('distance_m')) or 0):.3f} m"
-                         f" of {task.goal_distance_m:.2f} m  ({sim.get('real_time_factor', '?')}x real time, "
-                         f"watchdog {sim.get('watchdog', '?')})")
+                         f" of {task.goal_distance_m:.2f} m  ("
+                         + (f"{rtf:.1f}x real time" if rtf is not None else "real time factor unknown")
+                         + f", watchdog {sim.get('watchdog', '?')})")
                 else:
                     echo("stack: waiting for the simulator's status ...")
     except KeyboardInterrupt:
