@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from rover_model import terrain as terrain_mod
-from rover_model.errors import RoverModelError
-from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_model.errors import GeometryError, RoverModelError
+from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import PostureStatus, solve_posture_batch
 from rover_model.stability import stability_margin
 
@@ -93,12 +93,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load_geometry(spec: str) -> RoverGeometry:
-    if spec in PRESETS:
-        return preset(spec)
-    path = Path(spec)
-    if path.suffix in (".yaml", ".yml") and path.exists():
-        return RoverGeometry.load_yaml(path)
-    raise RoverModelError(f"--geometry {spec!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor a .yaml file")
+    try:
+        return load_geometry(spec)
+    except GeometryError as error:
+        raise RoverModelError(f"--geometry: {error}") from None
 
 
 def run(args: argparse.Namespace) -> dict:

@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from rover_model.errors import RoverModelError
-from rover_model.geometry import PRESETS, RoverGeometry, preset
+from rover_model.errors import GeometryError, RoverModelError
+from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import WHEEL_NAMES
 from rover_traction.controller import CONTROLLER_NAMES, make_controller
 from rover_traction.simulation import TASK_NAMES, Outcome, Randomisation, SensorParams, Task, make_task, simulate
@@ -832,13 +832,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load_geometry(spec: str) -> RoverGeometry:
-    if spec in PRESETS:
-        return preset(spec)
-    path = Path(spec)
-    if path.suffix in (".yaml", ".yml") and path.is_file():
-        return RoverGeometry.load_yaml(path)
-    raise EvaluationError(f"--geometry {spec!r} is neither a preset ({', '.join(sorted(PRESETS))}) "
-                          "nor an existing .yaml file")
+    try:
+        return load_geometry(spec)
+    except GeometryError as error:
+        raise EvaluationError(f"--geometry: {error}") from None
 
 
 def _build_tasks(args: argparse.Namespace, geometry: RoverGeometry) -> list[Task]:
