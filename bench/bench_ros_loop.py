@@ -48,8 +48,7 @@ def _start(options, run_dir: Path, sim_overrides=None):
     from rover_sim_node.stack import resolve_command, stack_nodes, write_terrain
 
     terrain = write_terrain(options, run_dir)
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = dict(os.environ)                       # discovery range defaulted in main()
     procs = {}
     for node in stack_nodes(options, terrain):
         if node.name == "sim" and sim_overrides:
@@ -139,8 +138,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     import rclpy
 
+    from rover_msgs_py.node_runtime import default_discovery_range
     from rover_sim_node.stack import StackOptions
 
+    default_discovery_range()                    # this process's probe and every node it starts
     rclpy.init()
     probe = _Probe()
     ok = True

@@ -18,7 +18,9 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from rover_sim_node.stack import DEFAULT_CONTROLLER, DEFAULT_SCENARIO, StackOptions, stack_nodes, write_terrain
+from rover_msgs_py.node_runtime import default_discovery_range
+from rover_sim_node.stack import (DEFAULT_CONTROLLER, DEFAULT_SCENARIO, StackOptions, scenario_task, stack_nodes,
+                                  write_terrain)
 
 ARGUMENTS = (
     ("scenario", DEFAULT_SCENARIO, "task of rover_traction.tasks to drive"),
@@ -38,9 +40,10 @@ def _nodes(context):
                            lockstep=arg("lockstep").lower() in ("true", "1", "yes"),
                            real_time_factor=float(arg("real_time_factor")),
                            control_rate_hz=float(arg("control_rate_hz")))
-    terrain = write_terrain(options, Path(tempfile.mkdtemp(prefix="rover_launch_")))
+    task = scenario_task(options)
+    terrain = write_terrain(options, Path(tempfile.mkdtemp(prefix="rover_launch_")), task)
     actions = []
-    for node in stack_nodes(options, terrain):
+    for node in stack_nodes(options, terrain, task):
         config = os.path.join(get_package_share_directory(node.package), "config", node.params_file)
         actions.append(Node(package=node.package, executable=node.executable, name=node.name,
                             parameters=[config, dict(node.parameters)], output="screen"))
@@ -48,8 +51,7 @@ def _nodes(context):
 
 
 def generate_launch_description():
-    if "ROS_LOCALHOST_ONLY" not in os.environ:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    default_discovery_range()
     return LaunchDescription([
         *(DeclareLaunchArgument(name, default_value=default, description=text)
           for name, default, text in ARGUMENTS),

@@ -41,7 +41,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-__all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "resolve_command", "run_stack", "main",
+__all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "scenario_task", "write_terrain",
+           "resolve_command", "run_stack", "main",
            "DEFAULT_SCENARIO", "DEFAULT_CONTROLLER"]
 
 #: The default scenario: see the README (the thesis's step-then-slope course is ``--scenario step_then_slope``).
@@ -138,7 +139,7 @@ class NodeLaunch:
     params_file: str = ""
 
 
-def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> list[NodeLaunch]:
+def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str], task=None) -> list[NodeLaunch]:
     """The nodes of the stack, in start order, with their parameters (the launch file uses the same list).
 
     Parameters
@@ -146,6 +147,8 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> 
     options : StackOptions
     terrain_file : path
         Terrain file the terrain server publishes (the scenario's terrain, :func:`write_terrain`).
+    task : rover_traction.tasks.Task, optional
+        The scenario's task, if already built (default: built here).
 
     Returns
     -------
@@ -161,7 +164,7 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> 
            "randomise": bool(options.randomise), "seed": int(options.seed)}
     estimators = {**sim_time, "geometry": options.geometry, "contact_model": options.contact_model,
                   "rate_hz": float(options.estimator_rate_hz)}
-    task = _task(options)
+    task = task if task is not None else scenario_task(options)
     # The force estimator's slip ratios are against the scenario's own friction.
     forces = {**estimators, "mu_static": float(task.mu_static), "mu_dynamic": float(task.mu_dynamic)}
     return [
@@ -179,16 +182,17 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str]) -> 
     ]
 
 
-def _task(options: StackOptions):
+def scenario_task(options: StackOptions):
+    """The scenario's task (rover_traction.tasks.make_task) for the options' scenario and geometry."""
     from rover_model.geometry import preset
     from rover_traction.tasks import make_task
 
     return make_task(options.scenario, geometry=preset(options.geometry))
 
 
-def write_terrain(options: StackOptions, folder: Path) -> Path:
-    """Write the scenario's terrain to ``folder/terrain.npz`` and return the path."""
-    return _task(options).terrain.save(folder / "terrain.npz")
+def write_terrain(options: StackOptions, folder: Path, task=None) -> Path:
+    """Write the scenario's terrain (of ``task`` if given, else built here) to ``folder/terrain.npz``; the path."""
+    return (task if task is not None else scenario_task(options)).terrain.save(folder / "terrain.npz")
 
 
 def _parameter_text(value: Any) -> str:
@@ -374,17 +378,19 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     """
     import rclpy
 
+    from rover_msgs_py.node_runtime import default_discovery_range
+
     run_dir.mkdir(parents=True, exist_ok=True)
-    task = _task(options)
+    task = scenario_task(options)
     time_limit = options.time_limit_s or task.time_limit_s
-    terrain_file = write_terrain(options, run_dir)
-    nodes = stack_nodes(options, terrain_file)
+    terrain_file = write_terrain(options, run_dir, task)
+    nodes = stack_nodes(options, terrain_file, task)
     if wall_timeout_s is None:
         pace = 1.0 if options.lockstep else options.real_time_factor
         wall_timeout_s = 3.0 * time_limit / pace + 60.0
+    # This process's own participant (the monitor) and every node it starts.
+    default_discovery_range()
     env = dict(os.environ)
-    if "ROS_LOCALHOST_ONLY" not in env:
-        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     processes: dict[str, subprocess.Popen] = {}
     logs: dict[str, Path] = {}
     failed: list[str] = []
