@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from ros_helpers import ros_modules
+
 pytestmark = pytest.mark.ros
 
 
@@ -18,15 +20,8 @@ def ros():
     from rclpy.serialization import deserialize_message, serialize_message
 
     import rover_msgs_py
-    from rover_msgs_py import conversions, interface
 
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.pkg, ns.conv, ns.iface = rover_msgs_py, conversions, interface
-    ns.serialize, ns.deserialize = serialize_message, deserialize_message
-    return ns
+    return ros_modules(pkg=rover_msgs_py, serialize=serialize_message, deserialize=deserialize_message)
 
 
 def _cdr_round_trip(ros, msg):

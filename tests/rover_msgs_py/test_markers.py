@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ros_helpers import ros_modules
+
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope="module")
 def ros():
     """The modules under test, imported only when the ``ros`` marker let the test run."""
-    from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.serialization import deserialize_message, serialize_message
     from visualization_msgs.msg import Marker, MarkerArray
 
@@ -26,15 +27,9 @@ def ros():
     from rover_msgs_py import markers
     from rover_msgs_py.errors import MessageError
 
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.Marker, ns.MarkerArray, ns.DiagnosticStatus = Marker, MarkerArray, DiagnosticStatus
-    ns.serialize, ns.deserialize = serialize_message, deserialize_message
-    ns.terrain, ns.preset, ns.solve_posture, ns.markers, ns.MessageError = (terrain_mod, preset, solve_posture,
-                                                                             markers, MessageError)
-    return ns
+    return ros_modules(Marker=Marker, MarkerArray=MarkerArray, serialize=serialize_message,
+                       deserialize=deserialize_message, terrain=terrain_mod, preset=preset,
+                       solve_posture=solve_posture, markers=markers, MessageError=MessageError)
 
 
 @pytest.fixture(scope="module")

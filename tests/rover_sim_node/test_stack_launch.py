@@ -14,6 +14,8 @@ import pytest
 
 from rover_sim_node import stack
 
+pytestmark = pytest.mark.ros      # the launch file imports rover_msgs_py (rclpy)
+
 LAUNCH_FILE = Path(__file__).resolve().parents[2] / "rover_sim_node" / "launch" / "stack.launch.py"
 
 
@@ -44,6 +46,10 @@ def launch_module(monkeypatch, tmp_path):
     ros_actions.Node = _Recorder
     ament = types.ModuleType("ament_index_python.packages")
     ament.get_package_share_directory = lambda package: str(tmp_path / "share" / package)
+    # The real package stays importable after the test: stand in for its submodule attribute as well.
+    import ament_index_python
+    import ament_index_python.packages  # noqa: F401  (loaded, so monkeypatch restores it)
+    monkeypatch.setattr(ament_index_python, "packages", ament)
     for name, module in (("launch", launch), ("launch.actions", actions), ("launch.substitutions", substitutions),
                          ("launch_ros", launch_ros), ("launch_ros.actions", ros_actions),
                          ("ament_index_python.packages", ament)):
