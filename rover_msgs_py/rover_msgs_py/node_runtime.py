@@ -1,4 +1,4 @@
-"""How every rover node runs: discovery kept on this machine, start-up errors, spin, clean exit on a signal.
+"""How every rover node runs: discovery kept on this machine, its executor, start-up errors, clean exit.
 
 Each node module's ``main()`` is a call of :func:`run_node`, which has the shape of the ROS 2 Jazzy demos::
 
@@ -16,6 +16,13 @@ with what the rover's nodes add to it:
 
 * Unless the user chose a discovery range (``ROS_AUTOMATIC_DISCOVERY_RANGE``, or the older
   ``ROS_LOCALHOST_ONLY``), discovery is kept to this machine (``LOCALHOST``): :func:`default_discovery_range`.
+* The node spins in rclpy's ``EventsExecutor`` (``rclpy.experimental``, implemented in C++) where this rclpy has
+  it, else in the ``SingleThreadedExecutor``: :func:`make_executor`.  Both run one callback at a time in the
+  main thread, in the order of the events; the events executor dispatches a message or a timer in microseconds
+  where the Python executor rebuilds its whole wait set for each one (about 0.3 ms per callback of a rover
+  node), which is most of the cost of a node in the lockstep loop.  ``ROVER_EXECUTOR`` chooses one
+  (``events``, ``single_threaded``); unset, ``events`` where available.  The events executor is spun one
+  event at a time while the context is ok (its ``spin()`` did not run timers in rclpy 7.1 here).
 * A node whose start-up parameters are invalid raises while it is built; the reason is printed on stderr as
   ``"<program>: <reason>"`` (no traceback) and the exit status is 1.
 * SIGINT and SIGTERM are a clean exit (status 0).  rclpy's signal handler shuts the context down
@@ -33,13 +40,27 @@ from typing import TextIO
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ["DEFAULT_DISCOVERY_RANGE", "default_discovery_range", "run_node"]
+__all__ = ["DEFAULT_DISCOVERY_RANGE", "EXECUTORS", "EXECUTOR_VARIABLE", "ExecutorChoiceError",
+           "default_discovery_range", "executor_name", "make_executor", "run_node"]
 
 #: Discovery range of a node whose user set neither ``ROS_AUTOMATIC_DISCOVERY_RANGE`` nor ``ROS_LOCALHOST_ONLY``.
 DEFAULT_DISCOVERY_RANGE = "LOCALHOST"
+
+#: Environment variable that chooses the executor of every rover node.
+EXECUTOR_VARIABLE = "ROVER_EXECUTOR"
+
+#: The executors a rover node can spin in, by their ``ROVER_EXECUTOR`` names.
+EXECUTORS = ("events", "single_threaded")
+
+#: Longest wait of one ``spin_once`` of the events executor, s (it also wakes at once on shutdown).
+EVENTS_SPIN_WAKE_S = 1.0
+
+
+class ExecutorChoiceError(ValueError):
+    """``ROVER_EXECUTOR`` names no executor, or one this rclpy does not have."""
 
 
 def default_discovery_range(environ: MutableMapping[str, str] | None = None) -> str | None:
@@ -66,6 +87,75 @@ def default_discovery_range(environ: MutableMapping[str, str] | None = None) -> 
     return env.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
 
 
+def _events_executor_class():
+    """rclpy's EventsExecutor factory, or None where this rclpy has none."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return None
+    return EventsExecutor
+
+
+def executor_name(environ: MutableMapping[str, str] | None = None) -> str:
+    """The executor a node started in ``environ`` spins in: one of :data:`EXECUTORS`.
+
+    Parameters
+    ----------
+    environ : MutableMapping[str, str], optional
+        The environment; default ``os.environ``.
+
+    Returns
+    -------
+    str
+        ``ROVER_EXECUTOR`` when set (and not empty), else ``"events"`` where rclpy has the events executor and
+        ``"single_threaded"`` where it does not.
+
+    Raises
+    ------
+    ExecutorChoiceError
+        ``ROVER_EXECUTOR`` is not one of :data:`EXECUTORS`, or is ``events`` and this rclpy has none.
+    """
+    env = os.environ if environ is None else environ
+    name = env.get(EXECUTOR_VARIABLE, "").strip()
+    available = _events_executor_class() is not None
+    if not name:
+        return "events" if available else "single_threaded"
+    if name not in EXECUTORS:
+        raise ExecutorChoiceError(f"{EXECUTOR_VARIABLE}={name!r} names no executor; use one of "
+                                  + ", ".join(EXECUTORS))
+    if name == "events" and not available:
+        raise ExecutorChoiceError(f"{EXECUTOR_VARIABLE}=events, but this rclpy has no rclpy.experimental."
+                                  "EventsExecutor; use single_threaded")
+    return name
+
+
+def make_executor(name: str):
+    """A new executor of the kind ``name`` (one of :data:`EXECUTORS`) on the default context.
+
+    Raises
+    ------
+    ExecutorChoiceError
+        ``name`` is not one of :data:`EXECUTORS`, or is ``events`` and this rclpy has none.
+    """
+    if name == "single_threaded":
+        return SingleThreadedExecutor()
+    if name == "events":
+        factory = _events_executor_class()
+        if factory is None:
+            raise ExecutorChoiceError("this rclpy has no rclpy.experimental.EventsExecutor")
+        return factory()
+    raise ExecutorChoiceError(f"{name!r} names no executor; use one of " + ", ".join(EXECUTORS))
+
+
+def _spin(executor, name: str) -> None:
+    """Spin ``executor`` until the context shuts down (a signal, or rclpy.shutdown)."""
+    if name == "single_threaded":
+        executor.spin()
+        return
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=EVENTS_SPIN_WAKE_S)
+
+
 def run_node(factory: Callable[[], Node], program: str, *, args: list[str] | None = None,
              startup_errors: tuple[type[BaseException], ...] = (ParameterException,),
              stderr: TextIO | None = None) -> int:
@@ -88,18 +178,28 @@ def run_node(factory: Callable[[], Node], program: str, *, args: list[str] | Non
     Returns
     -------
     int
-        0 after a signal or an external shutdown; 1 when the factory raised one of ``startup_errors``.
+        0 after a signal or an external shutdown; 1 when the factory raised one of ``startup_errors``, or
+        ``ROVER_EXECUTOR`` chooses no executor this rclpy has.
     """
+    err = sys.stderr if stderr is None else stderr
     default_discovery_range()
+    try:
+        name = executor_name()
+    except ExecutorChoiceError as error:
+        print(f"{program}: {error}", file=err)
+        return 1
     rclpy.init(args=args)
     try:
         node = factory()
     except startup_errors as error:
-        print(f"{program}: {error}", file=sys.stderr if stderr is None else stderr)
+        print(f"{program}: {error}", file=err)
         rclpy.try_shutdown()
         return 1
+    executor = None
     try:
-        rclpy.spin(node)
+        executor = make_executor(name)
+        executor.add_node(node)
+        _spin(executor, name)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -107,6 +207,8 @@ def run_node(factory: Callable[[], Node], program: str, *, args: list[str] | Non
         if rclpy.ok():
             raise
     finally:
+        if executor is not None:
+            executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

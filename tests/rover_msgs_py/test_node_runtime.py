@@ -1,7 +1,8 @@
 """rover_msgs_py.node_runtime: how every node's main() runs it.
 
 The probe is a real rclpy node run by :func:`run_node` in a child process on the test's ROS domain, with a 1 ms
-timer so that its executor keeps rebuilding its wait set when the signal comes.  Every wait is bounded.
+timer so that its executor keeps working when the signal comes; its first tick prints the executor it runs in.
+Every wait is bounded.
 """
 
 import signal
@@ -41,6 +42,8 @@ class Probe(Node):
 
     def _tick(self):
         self.ticks += 1
+        if self.ticks == 1:
+            print(f"ticking in {type(self.executor).__name__}", flush=True)
 
 
 sys.exit(run_node(Probe, "probe", startup_errors=(InvalidParameterValueException,)))
@@ -74,9 +77,9 @@ def start_probe(ros_env, tmp_path):
             process.wait(timeout=10.0)
 
 
-def _wait_ready(process):
+def _wait_ready(process, text=READY):
     deadline = time.monotonic() + START_TIMEOUT_S
-    while READY not in process.out():
+    while text not in process.out():
         assert process.poll() is None, f"the probe exited with {process.returncode}:\n{process.log()}"
         assert time.monotonic() < deadline, f"the probe did not start spinning:\n{process.log()}"
         time.sleep(0.05)
@@ -97,12 +100,54 @@ def test_default_discovery_range_only_where_the_user_chose_none():
     assert default_discovery_range(env) == "OFF" and len(env) == 2
 
 
+EXECUTOR_CLASSES = {"events": "EventsExecutor", "single_threaded": "SingleThreadedExecutor"}
+
+
+@pytest.mark.parametrize("executor", ["events", "single_threaded"])
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_while_spinning_is_a_clean_exit(start_probe, signum):
-    probe = start_probe()
-    _wait_ready(probe)
-    time.sleep(0.2)   # some thousand timer callbacks: the executor rebuilds its wait set all the time
+def test_a_signal_while_spinning_is_a_clean_exit(start_probe, ros_env, executor, signum):
+    probe = start_probe(env={**ros_env, "ROVER_EXECUTOR": executor})
+    _wait_ready(probe, f"ticking in {EXECUTOR_CLASSES[executor]}")
+    time.sleep(0.2)   # some hundred timer callbacks: the executor is busy when the signal comes
     stop(probe, signum)
+
+
+def test_the_events_executor_is_the_default(start_probe, ros_env):
+    from rover_msgs_py.node_runtime import EXECUTOR_VARIABLE
+
+    env = {k: v for k, v in ros_env.items() if k != EXECUTOR_VARIABLE}
+    probe = start_probe(env=env)
+    _wait_ready(probe, "ticking in EventsExecutor")
+    stop(probe, signal.SIGINT)
+
+
+def test_an_unknown_executor_is_refused_with_status_1(start_probe, ros_env):
+    probe = start_probe(env={**ros_env, "ROVER_EXECUTOR": "multi_threaded"})
+    code = probe.wait(timeout=START_TIMEOUT_S)
+    log = probe.log()
+    assert code == 1, log
+    assert "probe: ROVER_EXECUTOR='multi_threaded' names no executor; use one of events, single_threaded" in log, log
+    assert "Traceback" not in log and READY not in log, log
+
+
+def test_executor_name_reads_the_environment(monkeypatch):
+    from rover_msgs_py import node_runtime
+    from rover_msgs_py.node_runtime import ExecutorChoiceError, executor_name
+
+    assert executor_name({}) == "events"                       # this rclpy has the events executor
+    assert executor_name({"ROVER_EXECUTOR": " "}) == "events"
+    assert executor_name({"ROVER_EXECUTOR": "single_threaded"}) == "single_threaded"
+    assert executor_name({"ROVER_EXECUTOR": "events"}) == "events"
+    with pytest.raises(ExecutorChoiceError, match="'Events' names no executor"):
+        executor_name({"ROVER_EXECUTOR": "Events"})
+    # An rclpy without the events executor (before its backport to Jazzy): the Python one, unless asked for it.
+    monkeypatch.setattr(node_runtime, "_events_executor_class", lambda: None)
+    assert executor_name({}) == "single_threaded"
+    assert executor_name({"ROVER_EXECUTOR": "single_threaded"}) == "single_threaded"
+    with pytest.raises(ExecutorChoiceError, match="has no rclpy.experimental.EventsExecutor"):
+        executor_name({"ROVER_EXECUTOR": "events"})
+    with pytest.raises(ExecutorChoiceError):
+        node_runtime.make_executor("events")
 
 
 def test_discovery_is_kept_local_unless_the_user_chose(start_probe, ros_env):
