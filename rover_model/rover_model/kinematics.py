@@ -125,6 +125,8 @@ def rotation_matrix(yaw_rad, roll_rad, pitch_rad) -> np.ndarray:
 def quaternion_xyzw(rotation) -> np.ndarray:
     """Unit quaternion (x, y, z, w) of a rotation matrix, shape (..., 4), with w >= 0."""
     m = np.asarray(rotation, dtype=float)
+    if m.size == 9 and np.isfinite(m).all():
+        return _quaternion_xyzw_one(m.reshape(3, 3).tolist()).reshape(m.shape[:-2] + (4,))
     w = np.sqrt(np.maximum(0.0, 1.0 + m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2])) / 2.0
     x = np.sqrt(np.maximum(0.0, 1.0 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2])) / 2.0
     y = np.sqrt(np.maximum(0.0, 1.0 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2])) / 2.0
@@ -134,6 +136,17 @@ def quaternion_xyzw(rotation) -> np.ndarray:
     z = np.copysign(z, m[..., 1, 0] - m[..., 0, 1])
     q = np.stack([x, y, z, w], -1)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _quaternion_xyzw_one(m) -> np.ndarray:
+    """:func:`quaternion_xyzw` of one rotation given as nested lists (the same arithmetic with Python floats)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    w = math.sqrt(max(0.0, 1.0 + m00 + m11 + m22)) / 2.0
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + m00 - m11 - m22)) / 2.0, m21 - m12)
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - m00 + m11 - m22)) / 2.0, m02 - m20)
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - m00 - m11 + m22)) / 2.0, m10 - m01)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return np.array([x / norm, y / norm, z / norm, w / norm])
 
 
 # ---------------------------------------------------------------------------------------------------- results

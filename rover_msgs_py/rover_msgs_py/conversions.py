@@ -36,6 +36,7 @@ may also carry float64 fields, extra fields, padding, either byte order.
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -99,6 +100,15 @@ def _finite_vector(values: Any, n: int, what: str, unit: str) -> np.ndarray:
         i = int(np.argmax(bad))
         raise MessageError(f"{what} must be finite; element {i} is {arr[i]!r} ({unit}).")
     return arr
+
+
+def _doubles(values: np.ndarray) -> array.array:
+    """A ``float64[]`` field value from checked float64 values, shape (n,).
+
+    The message stores an ``array.array('d')`` whatever it is given; given one, it skips its per-element Python
+    check of a list (about 1 us a value), which the values passed here have had already.
+    """
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
 def _finite_scalar(value: Any, what: str, unit: str) -> float:
@@ -408,11 +418,11 @@ def _joint_state(names: Sequence[str], stamp: Any, position: np.ndarray, velocit
     msg = JointState()
     msg.header.stamp = _stamp(stamp)
     msg.name = list(names)
-    msg.position = position.tolist()
+    msg.position = _doubles(position)
     if velocity is not None:
-        msg.velocity = velocity.tolist()
+        msg.velocity = _doubles(velocity)
     if effort is not None:
-        msg.effort = effort.tolist()
+        msg.effort = _doubles(effort)
     return msg
 
 
@@ -560,7 +570,7 @@ def wheel_array_message(values: Any, what: str = "wheel values", unit: str = "")
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label="wheel", size=N_WHEELS, stride=N_WHEELS)]
     msg.layout.data_offset = 0
-    msg.data = data.tolist()
+    msg.data = _doubles(data)
     return msg
 
 
@@ -786,10 +796,14 @@ def _unit_quaternion(values: Any, what: str) -> np.ndarray:
     return q / norm
 
 
-def _covariance(values: Any, n: int, what: str) -> list[float]:
-    """A row-major ``n x n`` covariance (given as (n, n) or (n*n,), or None for zeros) as a list of floats."""
+def _covariance(values: Any, n: int, what: str) -> np.ndarray:
+    """A row-major ``n x n`` covariance (given as (n, n) or (n*n,), or None for zeros) as a new float64 array (n*n,).
+
+    A float64 array of the right size is what a fixed-size ``float64[n*n]`` field stores; given one, the message
+    skips its per-element check of a list.
+    """
     if values is None:
-        return [0.0] * (n * n)
+        return np.zeros(n * n)
     try:
         arr = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -801,7 +815,7 @@ def _covariance(values: Any, n: int, what: str) -> list[float]:
     if bad.any():
         i = int(np.argmax(bad))
         raise MessageError(f"{what} must be finite; element {i} (row-major) is {flat[i]!r}.")
-    return flat.tolist()
+    return flat.copy()
 
 
 def _vector3(msg_vector: Any, what: str, unit: str) -> np.ndarray:
@@ -947,7 +961,7 @@ def imu_message(linear_acceleration_m_s2: Any, stamp: Any, angular_velocity_rad_
         if value is None:
             if covariance is not None:
                 raise MessageError(f"the {what} covariance is given but the {what} is not.")
-            unknown = [0.0] * 9
+            unknown = np.zeros(9)
             unknown[0] = -1.0
             setattr(msg, field + "_covariance", unknown)
             continue

@@ -78,7 +78,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -192,14 +192,15 @@ def _check_parameter(parameter: Parameter) -> None:
 # -------------------------------------------------------------------------------------------------------- node
 @dataclass(frozen=True)
 class _Odometry:
-    """A valid odometry message, converted: its stamp, the body's map pose, when it was received (ns)."""
+    """A valid odometry message, converted: its stamp, the body's pose in ``odom``, when it was received (ns).
+
+    Its map pose is computed when it is estimated (with the ``odom_origin_in_map`` of that moment): most messages
+    of a fast simulation are superseded before the estimate timer runs.
+    """
 
     stamp: object
     position_m: np.ndarray
     orientation_xyzw: np.ndarray
-    x_m: float
-    y_m: float
-    yaw_rad: float
     received_ns: int
 
 
@@ -289,8 +290,7 @@ class PostureEstimator(Node):
         if names & set(_RESTART_PARAMETERS):
             self._offset = None
             if self._newest is not None and not self._odom_error:
-                self._newest = self._converted_again(self._newest)
-                self._unsolved = True
+                self._unsolved = True   # estimate it again, in the new map frame or with the new model
 
     def _make_filter(self) -> GravityFilter:
         return GravityFilter(self._param("imu_time_constant_s"), self._param("gravity_m_s2"),
@@ -340,22 +340,18 @@ class PostureEstimator(Node):
         try:
             position, orientation, _, _ = odometry_to_arrays(msg, ODOM_FRAME, child_frame_id=BASE_FRAME)
             seconds_from_stamp(msg.header.stamp)
-            x, y, yaw = map_pose_from_odometry(position, orientation, self._param("odom_origin_in_map"))
-        except (MessageError, RoverModelError) as error:
-            self._odom_error = str(error)
-            self._unsolved = False
-            self._reject(ODOM_TOPIC, error, "error")
+        except MessageError as error:
+            self._odom_rejected(error)
             return
         self._odom_error = ""
         self._newest = _Odometry(stamp=msg.header.stamp, position_m=position, orientation_xyzw=orientation,
-                                 x_m=x, y_m=y, yaw_rad=yaw, received_ns=self._now_ns())
+                                 received_ns=self._now_ns())
         self._unsolved = True
 
-    def _converted_again(self, odometry: _Odometry) -> _Odometry:
-        """The odometry with its map pose recomputed for the current ``odom_origin_in_map``."""
-        x, y, yaw = map_pose_from_odometry(odometry.position_m, odometry.orientation_xyzw,
-                                           self._param("odom_origin_in_map"))
-        return replace(odometry, x_m=x, y_m=y, yaw_rad=yaw)
+    def _odom_rejected(self, error: Exception) -> None:
+        self._odom_error = str(error)
+        self._unsolved = False
+        self._reject(ODOM_TOPIC, error, "error")
 
     def _on_joint_states(self, msg: JointState) -> None:
         if not any(name in SUSPENSION_JOINTS for name in msg.name):
@@ -389,11 +385,16 @@ class PostureEstimator(Node):
         if not self._unsolved or odometry is None or self._terrain is None or self._geometry is None:
             return
         self._unsolved = False
+        try:
+            x_m, y_m, yaw_rad = map_pose_from_odometry(odometry.position_m, odometry.orientation_xyzw,
+                                                       self._param("odom_origin_in_map"))
+        except RoverModelError as error:   # an orientation odometry_to_arrays let through but attitude refuses
+            self._odom_rejected(error)
+            return
         start = time.perf_counter()
         try:
-            solution = solve_posture_at_body(self._terrain, self._geometry, odometry.x_m, odometry.y_m,
-                                             odometry.yaw_rad, contact=self._param("contact_model"),
-                                             offset_guess_m=self._offset)
+            solution = solve_posture_at_body(self._terrain, self._geometry, x_m, y_m, yaw_rad,
+                                             contact=self._param("contact_model"), offset_guess_m=self._offset)
         except OffMapError as error:
             self._fail("off_map", f"the rover is off the map: {error}")
             return

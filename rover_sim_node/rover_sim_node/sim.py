@@ -655,7 +655,11 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------------------------------ publishing
     def _publish_sample(self) -> None:
-        """Publish /clock and the sample of the current step."""
+        """Publish /clock and the sample of the current step.
+
+        ``/joint_states`` goes first: it is what the controller answers, so in lockstep the controller works on it
+        while this node builds and publishes the rest of the sample.
+        """
         rd = self._sample()
         clock_s = self._clock_s
         stamp = stamp_from_seconds(clock_s)
@@ -664,28 +668,30 @@ class SimNode(Node):
             self._pubs[CLOCK_TOPIC].publish(clock_message(stamp))
             self._clock_published_s = clock_s
         sd = self._sim.sensors.accel_noise_sd_m_s2
-        try:
-            messages = {
-                JOINT_STATES_TOPIC: rover_joint_state(rd.wheel_positions_rad[0], rd.wheel_speeds_rad_s[0],
-                                                      rd.wheel_efforts_nm[0], rd.suspension_angles_rad[0], stamp),
-                IMU_TOPIC: imu_message(rd.acceleration_m_s2[0], stamp,
-                                       linear_acceleration_covariance=np.diag(np.full(3, sd * sd))),
-                ODOM_TOPIC: odometry_message(rd.odometry_position_m[0], yaw_quaternion_xyzw(rd.heading_rad),
-                                             [float(rd.odometry_speed_m_s[0]), 0.0, 0.0], np.zeros(3), stamp),
-                GROUND_TRUTH_POSE_TOPIC: _pose_stamped(rd.body_position_m[0], rd.body_quaternion_xyzw[0], stamp,
-                                                       MAP_FRAME),
-            }
-        except MessageError as error:
-            self._counts["publish_errors"] += 1
-            self._events["publish_errors"] += 1
-            self.get_logger().error(f"sample at {clock_s:.3f} s not published: {error}",
-                                    throttle_duration_sec=LOG_THROTTLE_S)
-            messages = {}
-        for topic, msg in messages.items():
-            self._pubs[topic].publish(msg)
+        builders = (
+            (JOINT_STATES_TOPIC, lambda: rover_joint_state(rd.wheel_positions_rad[0], rd.wheel_speeds_rad_s[0],
+                                                           rd.wheel_efforts_nm[0], rd.suspension_angles_rad[0],
+                                                           stamp)),
+            (IMU_TOPIC, lambda: imu_message(rd.acceleration_m_s2[0], stamp,
+                                            linear_acceleration_covariance=np.diag(np.full(3, sd * sd)))),
+            (ODOM_TOPIC, lambda: odometry_message(rd.odometry_position_m[0], yaw_quaternion_xyzw(rd.heading_rad),
+                                                  [float(rd.odometry_speed_m_s[0]), 0.0, 0.0], np.zeros(3), stamp)),
+            (GROUND_TRUTH_POSE_TOPIC, lambda: _pose_stamped(rd.body_position_m[0], rd.body_quaternion_xyzw[0], stamp,
+                                                            MAP_FRAME)),
+        )
         self._published_step = self._sim.step_count
         if self._lockstep():
             self._lockstep_timer.reset()
+        for topic, build in builders:
+            try:
+                msg = build()
+            except MessageError as error:
+                self._counts["publish_errors"] += 1
+                self._events["publish_errors"] += 1
+                self.get_logger().error(f"{topic} of the sample at {clock_s:.3f} s not published: {error}",
+                                        throttle_duration_sec=LOG_THROTTLE_S)
+                continue
+            self._pubs[topic].publish(msg)
 
     def _log_watchdog(self) -> None:
         """Log the watchdog's transitions (and publish a status on each)."""

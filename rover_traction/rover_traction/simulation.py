@@ -234,6 +234,8 @@ class _PathTable:
     body_ds2: np.ndarray          # (S, 3) its second derivative along s, 1/m
     rotation: np.ndarray          # (S, 3, 3) body-to-map rotation
     rows: np.ndarray              # (S, _T_WIDTH) what the compiled step reads, one row per s (layout: _T_*)
+    sensors: np.ndarray           # (S, 22) what the readings interpolate: body, body_ds, body_ds2, rotation (9),
+                                  # suspension; one interpolation instead of five (the same values)
 
 
 # Columns of _PathTable.rows.
@@ -280,9 +282,11 @@ def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
     rows = np.concatenate([ok[:, None].astype(float), parts["points"].reshape(n, 12), parts["angles"].reshape(n, 6),
                            parts["bogie"].reshape(n, 4), parts["rocker"].reshape(n, 4), parts["fz"].reshape(n, 2),
                            parts["my"].reshape(n, 2), parts["fx_in"][:, None], gain, parts["margin"][:, None]], axis=1)
-    for arr in (*parts.values(), rows):
+    sensors = np.concatenate([parts["body"], parts["body_ds"], parts["body_ds2"], parts["rotation"].reshape(n, 9),
+                              parts["suspension"]], axis=1)
+    for arr in (*parts.values(), rows, sensors):
         arr.setflags(write=False)                 # tables are shared between simulators of the same task
-    return _PathTable(rows=rows, **parts)
+    return _PathTable(rows=rows, sensors=sensors, **parts)
 
 
 #: Path tables of recent tasks: id(task) -> (weak reference to the task, {(s_lo, s_hi, ds): _PathTable}).
@@ -319,6 +323,8 @@ def _cached_path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _Path
 
 def _interp(table: _PathTable, s: np.ndarray):
     """Linear interpolation of the table at abscissae s (n,); returns the arrays and the posture-ok mask."""
+    if s.shape == (1,):
+        return _interp_one(table, float(s[0]))
     x = (s - table.s[0]) / (table.s[1] - table.s[0])
     i = np.clip(np.floor(x).astype(np.int64), 0, table.s.size - 2)
     w = np.clip(x - i, 0.0, 1.0)
@@ -329,6 +335,21 @@ def _interp(table: _PathTable, s: np.ndarray):
         a, b = arr[i], arr[i + 1]
         ww = w.reshape((-1,) + (1,) * (a.ndim - 1))
         return a + ww * (b - a)
+
+    return ok, lerp
+
+
+def _interp_one(table: _PathTable, s: float):
+    """:func:`_interp` of one abscissa with Python floats (the same values, without numpy's per-call cost)."""
+    last = table.s.size - 1
+    x = (s - float(table.s[0])) / (float(table.s[1]) - float(table.s[0]))
+    i = min(max(math.floor(x), 0), last - 1)
+    w = min(max(x - i, 0.0), 1.0)
+    ok = np.array([0.0 <= x <= last and bool(table.ok[i]) and bool(table.ok[i + 1])])
+
+    def lerp(arr):
+        a, b = arr[i], arr[i + 1]
+        return (a + w * (b - a))[None]
 
     return ok, lerp
 
@@ -834,17 +855,16 @@ class RoverSimulator:
         n, task, table = self.n_trials, self.task, self._table
         s, v, held = self.s, self.v, self._f[:, _F_HELD:_F_HELD + 6].copy()
         ok, lerp = _interp(table, s)
-        body = lerp(table.body)
-        body_ds = lerp(table.body_ds)
-        rotation = lerp(table.rotation)
-        u, _, vt = np.linalg.svd(rotation)                    # re-orthonormalise the interpolated rotation
+        block = lerp(table.sensors)
+        body, body_ds, body_ds2 = block[:, 0:3], block[:, 3:6], block[:, 6:9]
+        u, _, vt = np.linalg.svd(block[:, 9:18].reshape(n, 3, 3))   # re-orthonormalise the interpolated rotation
         rotation = u @ vt
         velocity = body_ds * v[:, None]
-        accel = body_ds * self.acc[:, None] + lerp(table.body_ds2) * (v ** 2)[:, None]
+        accel = body_ds * self.acc[:, None] + body_ds2 * (v ** 2)[:, None]
         specific = accel + np.array([0.0, 0.0, task.gravity_m_s2])
         body_accel = np.einsum("nji,nj->ni", rotation, specific)
         sd = self.sensors
-        pots = lerp(table.suspension) + sd.pot_noise_sd_rad * self._aux_rng.standard_normal((n, 4))
+        pots = block[:, 18:22] + sd.pot_noise_sd_rad * self._aux_rng.standard_normal((n, 4))
         body_accel = body_accel + sd.accel_noise_sd_m_s2 * self._aux_rng.standard_normal((n, 3))
         c, sn = math.cos(task.heading_rad), math.sin(task.heading_rad)
         odo = self._start_body_m + self.odometry_distance_m[:, None] * np.array([c, sn, 0.0])
