@@ -8,18 +8,25 @@ Run from the repository root (after ``./scripts/setup.sh``)::
 Targets (issue): lockstep at 50 Hz control at least 10x real time; at 1x real time no missed control period over
 5 minutes; latency from tachometer sample to torque command (p50, p99); CPU per node.
 
-Two runs of the stack's nodes (terrain server, simulator, traction controller, posture and force estimators, the
-same command lines as ``rover_sim_node stack``), on the flat course with the fuzzy controller:
+Runs of the stack's nodes (terrain server, simulator, traction controller, posture and force estimators, the
+same command lines as ``rover_sim_node stack``), on the flat course with the fuzzy controller, trials restarting
+at the goal (``on_finish:=reset``):
 
-1. lockstep at ``--rate-hz`` for ``--lockstep-sim-s`` simulated seconds: simulated over wall time;
-2. real time (factor 1) at ``--rate-hz`` for ``--realtime-s`` wall seconds: the simulator's ``missed_periods`` and
-   ``late_steps``, the latency from each ``/joint_states`` sample to the next torque command as this process
-   receives them (both messages cross the same DDS path to it), and each node's CPU time (``/proc``) over the run.
+1. lockstep at ``--rate-hz`` for ``--lockstep-sim-s`` simulated seconds (the simulator's ``clock_s``, which keeps
+   increasing over restarts): simulated over wall time, once per executor of ``--executors`` (``ROVER_EXECUTOR``
+   of every node; the first is the nodes' default), and each node's CPU;
+2. real time (factor 1) at ``--rate-hz`` for ``--realtime-s`` wall seconds, with the default executor: the
+   simulator's ``missed_periods`` and ``late_steps``, the latency from each ``/joint_states`` sample to the next
+   torque command as this process receives them (both messages cross the same DDS path to it), and each node's CPU
+   time (``/proc``) over the run.
+
+In lockstep this process takes only the simulator's status (1 Hz), so that it does not compete with the loop.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import subprocess
@@ -42,13 +49,16 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def _start(options, run_dir: Path, sim_overrides=None):
+def _start(options, run_dir: Path, sim_overrides=None, executor=None):
     from dataclasses import replace
 
+    from rover_msgs_py.node_runtime import EXECUTOR_VARIABLE
     from rover_sim_node.stack import resolve_command, stack_nodes, write_terrain
 
     terrain = write_terrain(options, run_dir)
     env = dict(os.environ)                       # discovery range defaulted in main()
+    if executor is not None:
+        env[EXECUTOR_VARIABLE] = executor
     procs = {}
     for node in stack_nodes(options, terrain):
         if node.name == "sim" and sim_overrides:
@@ -66,11 +76,16 @@ def _stop(procs) -> None:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
     deadline = time.monotonic() + 15
-    for p in procs.values():
+    for name, p in procs.items():
         try:
-            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            code = p.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
             p.kill()
+            p.wait()
+            print(f"  bench_ros_loop: {name} did not stop within 15 s of SIGINT; killed", file=sys.stderr)
+        else:
+            if code != 0:
+                print(f"  bench_ros_loop: {name} exited with status {code}", file=sys.stderr)
 
 
 class _Probe:
@@ -89,9 +104,14 @@ class _Probe:
         self.commands: list[float] = []
         self.node.create_subscription(DiagnosticArray, interface.DIAGNOSTICS_TOPIC, self._diag,
                                       interface.RELIABLE_QOS)
-        self.node.create_subscription(JointState, interface.JOINT_STATES_TOPIC,
+        self._loop_types = (interface, JointState, Float64MultiArray)
+
+    def watch_loop(self):
+        """Also take every sample and command (the real-time run's latency)."""
+        interface, joint_state, command = self._loop_types
+        self.node.create_subscription(joint_state, interface.JOINT_STATES_TOPIC,
                                       lambda m: self.samples.append(time.perf_counter()), interface.RELIABLE_QOS)
-        self.node.create_subscription(Float64MultiArray, interface.WHEEL_EFFORT_COMMAND_TOPIC,
+        self.node.create_subscription(command, interface.WHEEL_EFFORT_COMMAND_TOPIC,
                                       lambda m: self.commands.append(time.perf_counter()), interface.COMMAND_QOS)
 
     def _diag(self, msg):
@@ -108,10 +128,29 @@ class _Probe:
         return False
 
     def sim_time(self) -> float:
+        """The simulator's clock, s (monotonic over trial restarts)."""
         try:
-            return float(self.sim.get("time_s", "nan"))
+            return float(self.sim.get("clock_s", "nan"))
         except ValueError:
             return float("nan")
+
+
+@contextlib.contextmanager
+def _probe_session():
+    """rclpy initialised with a new probe for one run, shut down after it.
+
+    Each run has its own DDS participant: a probe kept from a run of the events executor slowed the next run of
+    the Python executor about threefold (seen here, not explained).
+    """
+    import rclpy
+
+    rclpy.init()
+    probe = _Probe()
+    try:
+        yield probe
+    finally:
+        probe.node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def _latencies_ms(samples, commands) -> np.ndarray:
@@ -132,55 +171,71 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--rate-hz", type=float, default=50.0, help="control rate of both runs, Hz")
-    p.add_argument("--lockstep-sim-s", type=float, default=40.0, help="simulated seconds of the lockstep run")
+    p.add_argument("--lockstep-sim-s", type=float, default=60.0, help="simulated seconds of the lockstep run")
     p.add_argument("--realtime-s", type=float, default=300.0, help="wall seconds of the real-time run")
-    p.add_argument("--controller", default="fuzzy")
+    p.add_argument("--controller", default="fuzzy", help="traction controller: fuzzy, pi or off")
+    p.add_argument("--executors", default=None,
+                   help="comma-separated ROVER_EXECUTOR values of the lockstep runs; the first is also the "
+                        "real-time run's (default: the nodes' default executor, then single_threaded)")
     args = p.parse_args(argv)
     import rclpy
 
-    from rover_msgs_py.node_runtime import default_discovery_range
+    from rover_msgs_py.node_runtime import EXECUTORS, default_discovery_range, executor_name
+
+    if args.executors is None:
+        first = executor_name()
+        args.executors = [first] + [e for e in ("single_threaded",) if e != first]
+    else:
+        args.executors = [e.strip() for e in args.executors.split(",") if e.strip()]
+        unknown = [e for e in args.executors if e not in EXECUTORS]
+        if not args.executors or unknown:
+            p.error(f"--executors: {', '.join(unknown) or 'none given'}; choose from {', '.join(EXECUTORS)}")
     from rover_sim_node.stack import StackOptions
 
     default_discovery_range()                    # this process's probe and every node it starts
-    rclpy.init()
-    probe = _Probe()
     ok = True
-    try:
-        # 1. Lockstep.
-        run_dir = Path(tempfile.mkdtemp(prefix="bench_lockstep_"))
-        opts = StackOptions(scenario="flat", controller=args.controller, lockstep=True,
-                            control_rate_hz=args.rate_hz)
-        procs = _start(opts, run_dir)
-        try:
-            if not probe.spin_until(lambda: probe.sim_time() > 1.0, 60):
-                print("bench_ros_loop: the lockstep stack did not start", file=sys.stderr)
-                return 1
-            t0, s0 = time.perf_counter(), probe.sim_time()
-            cpu0 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
-            probe.spin_until(lambda: probe.sim_time() >= s0 + args.lockstep_sim_s
-                             or probe.sim.get("outcome") not in (None, "running"), args.lockstep_sim_s * 10 + 60)
-            t1, s1 = time.perf_counter(), probe.sim_time()
-            cpu1 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
-        finally:
-            _stop(procs)
-        rtf = (s1 - s0) / (t1 - t0)
-        print(f"lockstep, {args.rate_hz:g} Hz, every node its own process: {s1 - s0:.1f} s simulated in "
-              f"{t1 - t0:.1f} s wall = {rtf:.1f}x real time  (target >= 10x: "
-              f"{'MET' if rtf >= 10 else 'MISSED'}, ratio {rtf / 10:.2f})")
-        ok &= rtf >= 10
-        print("  CPU in lockstep: " + ", ".join(f"{name} {100 * (cpu1[name] - cpu0[name]) / (t1 - t0):.0f} %"
-                                                for name in procs))
+    # 1. Lockstep, once per executor.
+    rtfs = {}
+    for executor in args.executors:
+        with _probe_session() as probe:
+            run_dir = Path(tempfile.mkdtemp(prefix=f"bench_lockstep_{executor}_"))
+            opts = StackOptions(scenario="flat", controller=args.controller, lockstep=True,
+                                control_rate_hz=args.rate_hz, time_limit_s=None)
+            probe.sim = {}
+            procs = _start(opts, run_dir, {"on_finish": "reset"}, executor)
+            try:
+                if not probe.spin_until(lambda: probe.sim_time() > 1.0, 60):
+                    print(f"bench_ros_loop: the lockstep stack did not start (logs in {run_dir})", file=sys.stderr)
+                    return 1
+                t0, s0 = time.perf_counter(), probe.sim_time()
+                cpu0 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
+                probe.spin_until(lambda: probe.sim_time() >= s0 + args.lockstep_sim_s, args.lockstep_sim_s * 10 + 60)
+                t1, s1 = time.perf_counter(), probe.sim_time()
+                cpu1 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
+            finally:
+                _stop(procs)
+            rtf = rtfs[executor] = (s1 - s0) / (t1 - t0)
+            print(f"lockstep, {args.rate_hz:g} Hz, every node its own process, {executor} executor: "
+                  f"{s1 - s0:.1f} s simulated in {t1 - t0:.1f} s wall = {rtf:.1f}x real time  (target >= 10x: "
+                  f"{'MET' if rtf >= 10 else 'MISSED'}, ratio {rtf / 10:.2f})", flush=True)
+            print("  CPU in lockstep: " + ", ".join(f"{name} {100 * (cpu1[name] - cpu0[name]) / (t1 - t0):.0f} %"
+                                                    for name in procs), flush=True)
+    default = args.executors[0]
+    ok &= rtfs[default] >= 10
+    for executor in args.executors[1:]:
+        print(f"  {default} / {executor}: {rtfs[default] / rtfs[executor]:.2f}x")
 
-        # 2. Real time.
-        probe.sim, probe.samples, probe.commands = {}, [], []
+    # 2. Real time.
+    with _probe_session() as probe:
         run_dir = Path(tempfile.mkdtemp(prefix="bench_realtime_"))
         opts = StackOptions(scenario="flat", controller=args.controller, lockstep=False, real_time_factor=1.0,
                             control_rate_hz=args.rate_hz, time_limit_s=None)
         # Trials end at the goal (40 s on the flat course); the next one starts at once.
-        procs = _start(opts, run_dir, {"on_finish": "reset"})
+        probe.watch_loop()
+        procs = _start(opts, run_dir, {"on_finish": "reset"}, default)
         try:
             if not probe.spin_until(lambda: probe.sim_time() > 1.0, 60):
-                print("bench_ros_loop: the real-time stack did not start", file=sys.stderr)
+                print(f"bench_ros_loop: the real-time stack did not start (logs in {run_dir})", file=sys.stderr)
                 return 1
             start_sim = dict(probe.sim)
             cpu0 = {name: _cpu_s(pr.pid) for name, pr in procs.items()}
@@ -202,7 +257,7 @@ def main(argv=None) -> int:
         missed = int(end_sim.get("missed_periods", "0")) - int(start_sim.get("missed_periods", "0"))
         late = int(end_sim.get("late_steps", "0")) - int(start_sim.get("late_steps", "0"))
         lat = _latencies_ms(probe.samples, probe.commands)
-        print(f"real time x1, {args.rate_hz:g} Hz, {wall:.0f} s: {len(probe.samples)} samples, "
+        print(f"real time x1, {args.rate_hz:g} Hz, {default} executor, {wall:.0f} s: {len(probe.samples)} samples, "
               f"{len(probe.commands)} commands, missed control periods {missed}, late steps {late}  (target 0 "
               f"missed: {'MET' if missed == 0 else 'MISSED'})")
         ok &= missed == 0
@@ -212,9 +267,6 @@ def main(argv=None) -> int:
         for name in procs:
             used = cpu1[name] - cpu0[name]
             print(f"  CPU {name:20s} {100 * used / wall:5.1f} % of one core")
-    finally:
-        probe.node.destroy_node()
-        rclpy.try_shutdown()
     return 0 if ok else 1
 
 
