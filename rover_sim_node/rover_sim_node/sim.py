@@ -21,6 +21,9 @@ Topics (names, types and QoS from :mod:`rover_msgs_py.interface`; every stamp in
     odometry position, a yaw-only orientation (the heading) and ``twist.linear.x`` the mean tachometer rim speed.
 ``/sim/ground_truth/pose``
     The true body pose in ``map``.
+
+    ``/joint_states`` goes out first each step; ``/imu``, ``/odom`` and the ground truth only while they have a
+    subscriber (the noise of every sample is drawn all the same).
 ``/diagnostics``
     Once a wall second, and at once on events (outcome, pause, reset, watchdog, refused commands), one status
     ``"<node>: simulator"`` with :data:`rover_msgs_py.interface.SIM_DIAGNOSTIC_KEYS`.  WARN while the watchdog
@@ -658,7 +661,9 @@ class SimNode(Node):
         """Publish /clock and the sample of the current step.
 
         ``/joint_states`` goes first: it is what the controller answers, so in lockstep the controller works on it
-        while this node builds and publishes the rest of the sample.
+        while this node builds and publishes the rest of the sample.  ``/imu``, ``/odom`` and the ground truth are
+        built only while something subscribes to them (their noise is drawn all the same: a subscriber that comes
+        later sees the same values as one that was there from the start).
         """
         rd = self._sample()
         clock_s = self._clock_s
@@ -683,6 +688,8 @@ class SimNode(Node):
         if self._lockstep():
             self._lockstep_timer.reset()
         for topic, build in builders:
+            if topic != JOINT_STATES_TOPIC and self._pubs[topic].get_subscription_count() == 0:
+                continue
             try:
                 msg = build()
             except MessageError as error:

@@ -407,3 +407,26 @@ def test_joint_limit_is_reported():
     assert batch.status[0] == PostureStatus.JOINT_LIMIT and batch.status[1] == PostureStatus.OK
     with pytest.raises(PostureError, match="joint limits"):
         solve_posture(t, tight, 1.0, 0.3, 0.0)
+
+
+def test_quaternion_of_one_rotation_is_the_batch_value_bit_for_bit():
+    """quaternion_xyzw takes one rotation with Python floats: the same arithmetic as the numpy batch."""
+    from scipy.spatial.transform import Rotation
+
+    from rover_model.kinematics import quaternion_xyzw
+
+    rotations = np.concatenate([Rotation.random(5000, random_state=7).as_matrix(),
+                                np.diag([1.0, -1.0, -1.0])[None], np.diag([-1.0, 1.0, -1.0])[None],
+                                np.diag([-1.0, -1.0, 1.0])[None], np.eye(3)[None]])
+    batch = quaternion_xyzw(rotations)
+    one = np.array([quaternion_xyzw(r) for r in rotations])
+    assert np.array_equal(one, batch)
+    assert quaternion_xyzw(rotations[:1]).shape == (1, 4)
+    # scipy as the independent oracle (its sign convention: w >= 0 here as well).
+    expected = Rotation.from_matrix(rotations[:5000]).as_quat()
+    expected *= np.where(expected[:, 3:] < 0, -1.0, 1.0)
+    assert_allclose(batch[:5000], expected, atol=1e-12)
+    # A non-finite rotation takes the batch path (nan out, as before).
+    bad = np.eye(3)
+    bad[0, 0] = np.nan
+    assert np.isnan(quaternion_xyzw(bad)).any()

@@ -121,13 +121,18 @@ def test_the_events_executor_is_the_default(start_probe, ros_env):
     stop(probe, signal.SIGINT)
 
 
-def test_an_unknown_executor_is_refused_with_status_1(start_probe, ros_env):
-    probe = start_probe(env={**ros_env, "ROVER_EXECUTOR": "multi_threaded"})
+def _assert_refused(probe, reason):
+    """The probe exited 1 with ``"probe: <reason>"`` and no traceback, before it spun."""
     code = probe.wait(timeout=START_TIMEOUT_S)
     log = probe.log()
     assert code == 1, log
-    assert "probe: ROVER_EXECUTOR='multi_threaded' names no executor; use one of events, single_threaded" in log, log
+    assert f"probe: {reason}" in log, log
     assert "Traceback" not in log and READY not in log, log
+
+
+def test_an_unknown_executor_is_refused_with_status_1(start_probe, ros_env):
+    probe = start_probe(env={**ros_env, "ROVER_EXECUTOR": "multi_threaded"})
+    _assert_refused(probe, "ROVER_EXECUTOR='multi_threaded' names no executor; use one of events, single_threaded")
 
 
 def test_executor_name_reads_the_environment(monkeypatch):
@@ -164,11 +169,7 @@ def test_discovery_is_kept_local_unless_the_user_chose(start_probe, ros_env):
 
 def test_a_start_up_error_is_reported_with_status_1(start_probe):
     probe = start_probe("-p", "mode:=invalid")
-    code = probe.wait(timeout=START_TIMEOUT_S)
-    log = probe.log()
-    assert code == 1, log
-    assert "probe: Invalid parameter value (invalid) for parameter. Reason: the probe refuses to start" in log, log
-    assert "Traceback" not in log and READY not in log, log
+    _assert_refused(probe, "Invalid parameter value (invalid) for parameter. Reason: the probe refuses to start")
 
 
 def test_other_errors_of_the_factory_propagate(start_probe):

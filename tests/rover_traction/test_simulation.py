@@ -253,3 +253,18 @@ def test_a_rover_driven_at_the_speed_limit_settles(compiled, monkeypatch):
     assert_allclose(outputs, np.broadcast_to(outputs[-1], outputs.shape), atol=1e-9)
     omega_max = min(m.max_output_speed_rad_s for m in task.motors)
     assert 0.5 * omega_max < speeds[-1].min() and speeds[-1].max() < omega_max
+
+
+@pytest.mark.parametrize("name", ["flat", "slope18", "step_then_slope"])
+def test_interpolating_one_trial_equals_the_batch_interpolation(name):
+    """One trial's path-table lookup runs with Python floats; it gives the batch lookup's values bit for bit,
+    also off the table's ends."""
+    task = make_task(name)
+    table = simulation_module._path_table(task, -0.05, task.goal_distance_m + 0.05, 0.002)
+    abscissae = np.concatenate([np.linspace(table.s[0] - 0.03, table.s[-1] + 0.03, 701), table.s[::7]])
+    for s in abscissae:
+        ok_batch, lerp_batch = simulation_module._interp(table, np.array([s, s]))
+        ok_one, lerp_one = simulation_module._interp(table, np.array([s]))
+        assert ok_one.dtype == bool and ok_one.shape == (1,) and ok_one[0] == ok_batch[0]
+        for column in (table.sensors, table.points, table.rows, table.suspension):
+            assert np.array_equal(lerp_one(column), lerp_batch(column)[:1])
