@@ -18,11 +18,11 @@ with what the rover's nodes add to it:
   ``ROS_LOCALHOST_ONLY``), discovery is kept to this machine (``LOCALHOST``): :func:`default_discovery_range`.
 * The node spins in rclpy's ``EventsExecutor`` (``rclpy.experimental``, implemented in C++) where this rclpy has
   it, else in the ``SingleThreadedExecutor``: :func:`make_executor`.  Both run one callback at a time in the
-  main thread, in the order of the events; the events executor dispatches a message or a timer in microseconds
-  where the Python executor rebuilds its whole wait set for each one (about 0.3 ms per callback of a rover
-  node), which is most of the cost of a node in the lockstep loop.  ``ROVER_EXECUTOR`` chooses one
-  (``events``, ``single_threaded``); unset, ``events`` where available.  The events executor is spun one
-  event at a time while the context is ok (its ``spin()`` did not run timers in rclpy 7.1 here).
+  main thread, in the order of the events; the Python executor rebuilds its whole wait set for each callback
+  (a quarter of the simulator's time in the lockstep loop, about 0.45 ms a period, measured with py-spy), the
+  events executor dispatches from C++.  ``ROVER_EXECUTOR`` chooses one (``events``, ``single_threaded``);
+  unset, ``events`` where available.  The events executor is spun one event at a time while the context is ok:
+  its ``spin()`` in rclpy 7.1 ran no timer here (a busy loop, deaf to SIGTERM).
 * A node whose start-up parameters are invalid raises while it is built; the reason is printed on stderr as
   ``"<program>: <reason>"`` (no traceback) and the exit status is 1.
 * SIGINT and SIGTERM are a clean exit (status 0).  rclpy's signal handler shuts the context down
