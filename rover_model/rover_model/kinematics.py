@@ -125,7 +125,7 @@ def rotation_matrix(yaw_rad, roll_rad, pitch_rad) -> np.ndarray:
 def quaternion_xyzw(rotation) -> np.ndarray:
     """Unit quaternion (x, y, z, w) of a rotation matrix, shape (..., 4), with w >= 0."""
     m = np.asarray(rotation, dtype=float)
-    if m.size == 9 and np.isfinite(m).all():
+    if m.shape[-2:] == (3, 3) and m.size == 9 and np.isfinite(m).all():
         return _quaternion_xyzw_one(m.reshape(3, 3).tolist()).reshape(m.shape[:-2] + (4,))
     w = np.sqrt(np.maximum(0.0, 1.0 + m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2])) / 2.0
     x = np.sqrt(np.maximum(0.0, 1.0 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2])) / 2.0

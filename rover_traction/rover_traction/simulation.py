@@ -323,7 +323,7 @@ def _cached_path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _Path
 
 def _interp(table: _PathTable, s: np.ndarray):
     """Linear interpolation of the table at abscissae s (n,); returns the arrays and the posture-ok mask."""
-    if s.shape == (1,):
+    if s.shape == (1,) and math.isfinite(s[0]):
         return _interp_one(table, float(s[0]))
     x = (s - table.s[0]) / (table.s[1] - table.s[0])
     i = np.clip(np.floor(x).astype(np.int64), 0, table.s.size - 2)
