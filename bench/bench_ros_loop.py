@@ -201,7 +201,6 @@ def main(argv=None) -> int:
             run_dir = Path(tempfile.mkdtemp(prefix=f"bench_lockstep_{executor}_"))
             opts = StackOptions(scenario="flat", controller=args.controller, lockstep=True,
                                 control_rate_hz=args.rate_hz, time_limit_s=None)
-            probe.sim = {}
             procs = _start(opts, run_dir, {"on_finish": "reset"}, executor)
             try:
                 if not probe.spin_until(lambda: probe.sim_time() > 1.0, 60):

@@ -235,7 +235,7 @@ class _PathTable:
     rotation: np.ndarray          # (S, 3, 3) body-to-map rotation
     rows: np.ndarray              # (S, _T_WIDTH) what the compiled step reads, one row per s (layout: _T_*)
     sensors: np.ndarray           # (S, 22) what the readings interpolate: body, body_ds, body_ds2, rotation (9),
-                                  # suspension; one interpolation instead of five (the same values)
+                                  # suspension (those five fields are views of it); one interpolation, not five
 
 
 # Columns of _PathTable.rows.
@@ -284,6 +284,9 @@ def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
                            parts["my"].reshape(n, 2), parts["fx_in"][:, None], gain, parts["margin"][:, None]], axis=1)
     sensors = np.concatenate([parts["body"], parts["body_ds"], parts["body_ds2"], parts["rotation"].reshape(n, 9),
                               parts["suspension"]], axis=1)
+    # The five sensor columns are views of the block: one copy of the values.
+    parts.update(body=sensors[:, 0:3], body_ds=sensors[:, 3:6], body_ds2=sensors[:, 6:9],
+                 rotation=sensors[:, 9:18].reshape(n, 3, 3), suspension=sensors[:, 18:22])
     for arr in (*parts.values(), rows, sensors):
         arr.setflags(write=False)                 # tables are shared between simulators of the same task
     return _PathTable(rows=rows, sensors=sensors, **parts)
