@@ -9,7 +9,7 @@ Targets (issue): lockstep at 50 Hz control at least 10x real time; at 1x real ti
 5 minutes; latency from tachometer sample to torque command (p50, p99); CPU per node.
 
 Runs of the stack's nodes (terrain server, simulator, traction controller, posture and force estimators, the
-same command lines as ``rover_sim_node stack``), on the flat course with the fuzzy controller, trials restarting
+same command lines as ``rover_nodes stack``), on the flat course with the fuzzy controller, trials restarting
 at the goal (``on_finish:=reset``):
 
 1. lockstep at ``--rate-hz`` for ``--lockstep-sim-s`` simulated seconds (the simulator's ``clock_s``, which keeps
@@ -53,7 +53,7 @@ def _start(options, run_dir: Path, sim_overrides=None, executor=None):
     from dataclasses import replace
 
     from rover_msgs_py.node_runtime import EXECUTOR_VARIABLE
-    from rover_sim_node.stack import resolve_command, stack_nodes, write_terrain
+    from rover_nodes.stack import resolve_command, stack_nodes, write_terrain
 
     terrain = write_terrain(options, run_dir)
     env = dict(os.environ)                       # discovery range defaulted in main()
@@ -190,7 +190,7 @@ def main(argv=None) -> int:
         unknown = [e for e in args.executors if e not in EXECUTORS]
         if not args.executors or unknown:
             p.error(f"--executors: {', '.join(unknown) or 'none given'}; choose from {', '.join(EXECUTORS)}")
-    from rover_sim_node.stack import StackOptions
+    from rover_nodes.stack import StackOptions
 
     default_discovery_range()                    # this process's probe and every node it starts
     ok = True

@@ -3,15 +3,13 @@
 <package format="3">
   <name>rover_traction</name>
   <version>0.1.0</version>
-  <description>Traction controllers for rocker-bogie rovers: torque allocation from the quasi-static model, PI and fuzzy slip control (ROS-free), and the traction_controller node that runs them on ROS 2.</description>
+  <description>Traction control for rocker-bogie rovers, free of ROS: torque allocation from the quasi-static model, PI and fuzzy slip control, the closed-loop simulator and the Monte Carlo evaluation rover-eval.</description>
   <maintainer email="rover-team@example.com">Rover team</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>rover_model</exec_depend>
-  <exec_depend>rover_msgs_py</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

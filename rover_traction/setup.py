@@ -33,12 +33,11 @@ setup(
     zip_safe=True,
     maintainer='Rover team',
     maintainer_email='rover-team@example.com',
-    description='Traction controllers for rocker-bogie rovers (ROS-free core) and their ROS 2 node.',
+    description='Traction controllers, closed-loop simulators and their evaluation for rocker-bogie rovers (ROS-free).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'rover-eval = rover_traction.evaluation:main',
-            'traction_controller = rover_traction.traction_controller_node:main',
         ],
     },
 )

@@ -10,7 +10,7 @@
 ROVER_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd -P)"
 ROVER_VENV="$ROVER_ROOT/.venv"
 ROVER_WS="$ROVER_ROOT/ros_ws"
-ROVER_PACKAGES="rover_model rover_traction rover_msgs_py rover_sim_node"
+ROVER_PACKAGES="rover_model rover_traction rover_msgs_py rover_nodes"
 
 # DDS discovery stays on this machine unless the user chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

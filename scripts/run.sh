@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: set up (see scripts/setup.sh), then run the whole node suite on
-# the default scenario, as `ros2 run rover_sim_node stack` does on a ROS 2
+# the default scenario, as `ros2 run rover_nodes stack` does on a ROS 2
 # install: the colcon workspace's environment, then the installed executable.
 # Extra arguments go to the stack, e.g.
 #
@@ -14,4 +14,4 @@ set -euo pipefail
 set +u   # the workspace's setup scripts read unset variables
 . "$ROVER_WS/install/setup.bash"
 set -u
-exec "$ROVER_WS/install/rover_sim_node/lib/rover_sim_node/stack" "$@"
+exec "$ROVER_WS/install/rover_nodes/lib/rover_nodes/stack" "$@"

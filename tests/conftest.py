@@ -30,7 +30,7 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 """Root of the checkout."""
 
-PACKAGES = ('rover_model', 'rover_traction', 'rover_msgs_py', 'rover_sim_node')
+PACKAGES = ('rover_model', 'rover_traction', 'rover_msgs_py', 'rover_nodes')
 """The four ament_python packages, each a top-level folder of the checkout."""
 
 ROS_WS = REPO_ROOT / 'ros_ws'

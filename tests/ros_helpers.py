@@ -118,7 +118,7 @@ class InstalledProcesses:
 def node_fixture(package, executable):
     """A fixture giving ``start(*ros_args) -> Popen``: a node of ``package`` started as ``ros2 run`` starts it.
 
-    Assign it, in a test module, to the fixture's name: ``start_node = node_fixture("rover_sim_node", "sim")``.
+    Assign it, in a test module, to the fixture's name: ``start_node = node_fixture("rover_nodes", "sim")``.
     Started through the ``installed`` fixture: stopped at teardown if still running.
     """
     @pytest.fixture

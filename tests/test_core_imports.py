@@ -1,8 +1,7 @@
 """The core libraries ``rover_model`` and ``rover_traction`` never need ROS.
 
-The one exception is a package's ROS node module, named ``<concept>_node``
-(``rover_traction.traction_controller_node``): it is the thin rclpy wrapper that
-``ros2 run`` starts, is imported by nothing else, and is left out of the walk.
+Every module of both packages is walked, without exception: the ROS nodes live
+in ``rover_nodes``.
 
 Each check runs in a fresh interpreter (``sys.executable``, the venv's under
 ``scripts/test.sh``, where rclpy *is* installed), so modules loaded by other
@@ -61,7 +60,7 @@ package = importlib.import_module(name)
 modules = [name]
 for info in pkgutil.walk_packages(package.__path__, name + '.',
                                   onerror=lambda n: errors.setdefault(n, repr(sys.exc_info()[1]))):
-    if info.name.rsplit('.', 1)[-1] == '__main__' or info.name.endswith('_node'):
+    if info.name.rsplit('.', 1)[-1] == '__main__':
         continue
     modules.append(info.name)
     try:
@@ -146,7 +145,7 @@ def test_every_module_imports_without_ros(package):
     assert result['ros_loaded'] == []
     # walk_packages must have reached every module file (no module left untested).
     expected = {name for name in _module_files(package)
-                if not name.endswith('.__main__') and not name.endswith('_node')}
+                if not name.endswith('.__main__')}
     assert set(result['modules']) == expected
 
 

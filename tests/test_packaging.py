@@ -20,23 +20,23 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROS_WS = REPO_ROOT / 'ros_ws'
-PACKAGES = ('rover_model', 'rover_traction', 'rover_msgs_py', 'rover_sim_node')
+PACKAGES = ('rover_model', 'rover_traction', 'rover_msgs_py', 'rover_nodes')
 
 EXEC_DEPENDS = {
     'rover_model': {'python3-numpy', 'python3-scipy', 'python3-yaml'},
-    'rover_traction': {'rover_model', 'rclpy', 'rover_msgs_py', 'rcl_interfaces', 'diagnostic_msgs'},
+    'rover_traction': {'rover_model', 'python3-numpy', 'python3-scipy'},
     'rover_msgs_py': {'rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'nav_msgs',
                       'diagnostic_msgs', 'visualization_msgs', 'rosgraph_msgs',
                       'builtin_interfaces', 'rover_model', 'std_srvs'},
-    'rover_sim_node': {'rclpy', 'rover_model', 'rover_traction', 'rover_msgs_py', 'ament_index_python', 'launch',
-                       'launch_ros'},
+    'rover_nodes': {'rclpy', 'rover_model', 'rover_traction', 'rover_msgs_py', 'rcl_interfaces', 'diagnostic_msgs',
+                    'ament_index_python', 'launch', 'launch_ros'},
 }
 
 # Executables that `ros2 run <package> <name>` must find (console_scripts).
 EXECUTABLES = {
     'rover_model': ['posture_demo', 'statics_figures'],
-    'rover_traction': ['rover-eval', 'traction_controller'],
-    'rover_sim_node': ['terrain_server', 'posture_estimator', 'sim', 'force_estimator', 'stack'],
+    'rover_traction': ['rover-eval'],
+    'rover_nodes': ['terrain_server', 'sim', 'traction_controller', 'posture_estimator', 'force_estimator', 'stack'],
 }
 
 EMAIL = re.compile(r'^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$')
@@ -146,9 +146,9 @@ def test_colcon_lists_four_ament_python_packages(colcon_exe):
     order = [name for name, _, _ in rows]
     # exec_depends give the build order: the core first, the node package last.
     assert order[0] == 'rover_model'
-    assert order[-1] == 'rover_sim_node'
-    assert order.index('rover_msgs_py') < order.index('rover_sim_node')
-    assert order.index('rover_traction') < order.index('rover_sim_node')
+    assert order[-1] == 'rover_nodes'
+    assert order.index('rover_msgs_py') < order.index('rover_nodes')
+    assert order.index('rover_traction') < order.index('rover_nodes')
 
 
 # --- the install tree built by scripts/setup.sh -------------------------------
@@ -311,11 +311,11 @@ def test_each_test_gets_its_own_domain(attempt, ros_env, ros_domain_id):
 def test_ros_env_reaches_rclpy_and_ament_index(ros_env, ros_ws_install):
     code = ('import json, rclpy; from ament_index_python.packages import get_package_prefix; '
             'rclpy.init(); context = rclpy.get_default_context(); '
-            'print(json.dumps([context.get_domain_id(), get_package_prefix("rover_sim_node")])); '
+            'print(json.dumps([context.get_domain_id(), get_package_prefix("rover_nodes")])); '
             'rclpy.shutdown()')
     completed = subprocess.run([sys.executable, '-c', code], env=ros_env,
                                capture_output=True, text=True, timeout=60)
     assert completed.returncode == 0, completed.stderr
     domain_id, prefix = json.loads(completed.stdout.strip().splitlines()[-1])
     assert domain_id == int(ros_env['ROS_DOMAIN_ID'])
-    assert Path(prefix).resolve() == (ros_ws_install / 'rover_sim_node').resolve()
+    assert Path(prefix).resolve() == (ros_ws_install / 'rover_nodes').resolve()

@@ -2,8 +2,9 @@
 
 Controllers that turn the quasi-static model of :mod:`rover_model` into wheel
 torque commands: the thesis's torque allocation, and the PI and fuzzy slip
-controllers that track it. Nothing here imports ``rclpy`` except the ROS node
-module :mod:`rover_traction.traction_controller_node`, which no other module imports.
+controllers that track it, the closed-loop simulator and the Monte Carlo
+evaluation. Nothing here imports ROS: the controller's node is
+:mod:`rover_nodes.traction_controller_node`.
 """
 
 __all__ = []

@@ -61,11 +61,11 @@ def client(graph_client):
 
 
 def test_the_stack_climbs_the_default_scenario_in_lockstep(run, tmp_path):
-    from rover_sim_node.stack import DEFAULT_SCENARIO
+    from rover_nodes.stack import DEFAULT_SCENARIO
     from rover_traction.tasks import make_task
 
     run_dir = tmp_path / "run"
-    stack = run("rover_sim_node", "stack", "--lockstep", "--run-dir", str(run_dir), "--progress-period-s", "2")
+    stack = run("rover_nodes", "stack", "--lockstep", "--run-dir", str(run_dir), "--progress-period-s", "2")
     try:
         code = stack.wait(timeout=240)
     except subprocess.TimeoutExpired:
@@ -91,7 +91,7 @@ def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
     """Real-time stack: every topic of the interface with its type; a switch to PI through SetParameters shows in
     the controller's diagnostics and changes the commands; an invalid value is refused; Ctrl-C stops it all."""
     run_dir = tmp_path / "run"
-    stack = run("rover_sim_node", "stack", "--scenario", "flat", "--real-time-factor", "1.0",
+    stack = run("rover_nodes", "stack", "--scenario", "flat", "--real-time-factor", "1.0",
                 "--run-dir", str(run_dir), "--progress-period-s", "1")
     iface = client.iface
 
@@ -181,8 +181,8 @@ def test_graph_types_controller_switch_and_interrupt(run, client, tmp_path):
 
 
 def test_the_simulator_zeroes_torques_when_the_controller_is_killed(run, client):
-    sim = run("rover_sim_node", "sim", "--ros-args", "-p", "scenario:=flat", "-p", "command_timeout_s:=0.2")
-    controller = run("rover_traction", "traction_controller", "--ros-args", "-p", "use_sim_time:=true")
+    sim = run("rover_nodes", "sim", "--ros-args", "-p", "scenario:=flat", "-p", "command_timeout_s:=0.2")
+    controller = run("rover_nodes", "traction_controller", "--ros-args", "-p", "use_sim_time:=true")
 
     def watchdog():
         return client.values(": simulator").get("watchdog")

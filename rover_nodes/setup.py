@@ -1,11 +1,11 @@
-"""Build script of the ``rover_sim_node`` ament_python package."""
+"""Build script of the ``rover_nodes`` ament_python package."""
 
 from glob import glob
 import os
 
 from setuptools import find_packages, setup
 
-package_name = 'rover_sim_node'
+package_name = 'rover_nodes'
 
 
 def _share_files(folder, pattern):
@@ -33,15 +33,16 @@ setup(
     zip_safe=True,
     maintainer='Rover team',
     maintainer_email='rover-team@example.com',
-    description='ROS 2 nodes for a simulated rocker-bogie rover.',
+    description='The ROS 2 nodes of the rocker-bogie rover suite: terrain server, simulator, traction controller, posture and force estimators, and the stack that runs them.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'terrain_server = rover_sim_node.terrain_server:main',
-            'force_estimator = rover_sim_node.force_estimator:main',
-            'sim = rover_sim_node.sim:main',
-            'posture_estimator = rover_sim_node.posture_estimator:main',
-            'stack = rover_sim_node.stack:main',
+            'terrain_server = rover_nodes.terrain_server_node:main',
+            'force_estimator = rover_nodes.force_estimator_node:main',
+            'sim = rover_nodes.sim_node:main',
+            'posture_estimator = rover_nodes.posture_estimator_node:main',
+            'traction_controller = rover_nodes.traction_controller_node:main',
+            'stack = rover_nodes.stack:main',
         ],
     },
 )

@@ -1,9 +1,9 @@
 """The simulator node ``sim`` as a real process: topics, lockstep against the offline simulator, watchdog,
 refused commands, services, parameters, clean shutdown.
 
-The node is the colcon-installed executable, started as ``ros2 run rover_sim_node sim`` does (an environment
+The node is the colcon-installed executable, started as ``ros2 run rover_nodes sim`` does (an environment
 sourced from ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
-``<prefix>/lib/rover_sim_node/sim``).  The test process talks to it through an rclpy node of its own context in
+``<prefix>/lib/rover_nodes/sim``).  The test process talks to it through an rclpy node of its own context in
 the test's ROS domain, with the standard message types, and plays the traction controller: it answers each
 ``/joint_states`` sample with one torque command.  The oracle is :class:`rover_traction.simulation.RoverSimulator`
 run in the test process with the same task, seed, sensors and commands.  Every wait is bounded by a deadline;
@@ -21,7 +21,7 @@ from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_
 
 pytestmark = pytest.mark.ros
 
-PACKAGE = "rover_sim_node"
+PACKAGE = "rover_nodes"
 EXECUTABLE = "sim"
 NODE = "sim"
 START_TIMEOUT_S = 20.0   # process start, discovery and the first status
@@ -38,7 +38,7 @@ def ros():
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from rover_sim_node import sim
+    from rover_nodes import sim_node as sim
 
     return ros_modules(Reliability=ReliabilityPolicy, Durability=DurabilityPolicy,
                        Float64MultiArray=Float64MultiArray, sim=sim)

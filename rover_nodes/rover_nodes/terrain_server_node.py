@@ -28,7 +28,7 @@ stops the node with the reason (exit status 1); a combination that cannot be
 built leaves the node running without a terrain, with an ERROR status, until a
 valid terrain is set.
 
-Run with ``ros2 run rover_sim_node terrain_server`` (or the colcon-installed
+Run with ``ros2 run rover_nodes terrain_server`` (or the colcon-installed
 executable), e.g. ``terrain_server --ros-args -p terrain:=mars -p spacing_m:=0.05``.
 Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is
 set, discovery is kept to this machine (``LOCALHOST``).

@@ -1,7 +1,7 @@
 """posture_estimator: the odometry-to-map pose, and the node as a real process.
 
-The node is the colcon-installed executable, started as ``ros2 run rover_sim_node posture_estimator`` does (the
-package prefix from the ament index of ``ros_ws/install``, then ``<prefix>/lib/rover_sim_node/posture_estimator``).
+The node is the colcon-installed executable, started as ``ros2 run rover_nodes posture_estimator`` does (the
+package prefix from the ament index of ``ros_ws/install``, then ``<prefix>/lib/rover_nodes/posture_estimator``).
 The test process publishes the terrain (the ``step_then_slope`` course of ``terrain_server``, through the same
 cloud conversion), odometry, joint states and IMU messages from an rclpy node of its own context in the test's ROS
 domain, and checks ``/posture``, ``/posture/joint_states`` and ``/diagnostics`` against an oracle:
@@ -19,7 +19,7 @@ from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_
 
 pytestmark = pytest.mark.ros
 
-PACKAGE = "rover_sim_node"
+PACKAGE = "rover_nodes"
 EXECUTABLE = "posture_estimator"
 START_TIMEOUT_S = 15.0   # process start, discovery and the first diagnostics
 REPLY_TIMEOUT_S = 10.0   # one service reply, one estimate or one status
@@ -38,7 +38,7 @@ def model():
     from rover_model.geometry import preset
     from rover_model.kinematics import solve_posture
     from rover_msgs_py import conversions
-    from rover_sim_node.terrain_server import named_terrain
+    from rover_nodes.terrain_server_node import named_terrain
 
     class Model:
         pass
@@ -55,7 +55,7 @@ def model():
 # ------------------------------------------------------------------------------------------------ pure functions
 def test_map_pose_from_odometry():
     from rover_model.kinematics import quaternion_xyzw, rotation_matrix
-    from rover_sim_node.posture_estimator import map_pose_from_odometry
+    from rover_nodes.posture_estimator_node import map_pose_from_odometry
 
     q = quaternion_xyzw(rotation_matrix(0.3, 0.1, -0.2))
     assert_allclose(map_pose_from_odometry([1.0, 2.0, 0.5], q, [0.0, 0.0, 0.0]), (1.0, 2.0, 0.3), atol=1e-15)

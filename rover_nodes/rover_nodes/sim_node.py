@@ -65,7 +65,7 @@ and otherwise the trial restarts on the new model as ``/sim/reset`` restarts it.
 once; ``start_paused`` is read-only.  At start-up, a value that cannot give a simulator stops the node with the
 reason (exit status 1).
 
-Run with ``ros2 run rover_sim_node sim`` (or the colcon-installed executable), e.g.
+Run with ``ros2 run rover_nodes sim`` (or the colcon-installed executable), e.g.
 ``sim --ros-args -p scenario:=flat -p lockstep:=true``.  Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older
 ``ROS_LOCALHOST_ONLY``) is set, discovery is kept to this machine (``LOCALHOST``).
 """

@@ -1,5 +1,5 @@
 # Parameters of the posture_estimator node, every one at its default value.
-# Use: posture_estimator --ros-args --params-file <share>/rover_sim_node/config/posture_estimator.yaml
+# Use: posture_estimator --ros-args --params-file <share>/rover_nodes/config/posture_estimator.yaml
 posture_estimator:
   ros__parameters:
     geometry: fsrl                  # preset (fsrl, lsr1) or geometry parameter file (.yaml); read-only

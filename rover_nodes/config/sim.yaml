@@ -1,6 +1,6 @@
-# Parameters of the rover simulator node `sim` (rover_sim_node/sim.py), every one at its default.
-# Use: ros2 run rover_sim_node sim --ros-args --params-file \
-#        $(ros2 pkg prefix rover_sim_node)/share/rover_sim_node/config/sim.yaml
+# Parameters of the rover simulator node `sim` (rover_nodes/sim_node.py), every one at its default.
+# Use: ros2 run rover_nodes sim --ros-args --params-file \
+#        $(ros2 pkg prefix rover_nodes)/share/rover_nodes/config/sim.yaml
 # Setting a model parameter at run time restarts the trial on the new model; start_paused is read-only.
 sim:
   ros__parameters:

@@ -20,7 +20,7 @@ from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_
 
 pytestmark = pytest.mark.ros
 
-PACKAGE = "rover_traction"
+PACKAGE = "rover_nodes"
 EXECUTABLE = "traction_controller"
 NODE = "traction_controller"
 STATUS_NAME = f"{NODE}: traction controller"
@@ -154,9 +154,9 @@ class Oracle:
 def test_config_file_lists_every_parameter_at_its_default(repo_root):
     import yaml
 
-    from rover_traction.traction_controller_node import PARAMETER_DEFAULTS
+    from rover_nodes.traction_controller_node import PARAMETER_DEFAULTS
 
-    doc = yaml.safe_load((repo_root / "rover_traction" / "config" / "traction_controller.yaml").read_text())
+    doc = yaml.safe_load((repo_root / "rover_nodes" / "config" / "traction_controller.yaml").read_text())
     flat = {}
 
     def walk(prefix, value):
@@ -181,7 +181,7 @@ def test_oracle_switching_gains_restarts_and_sigint(ros, client, start_node, ros
 
     # The declared defaults are the installed parameter file's values.
     import yaml
-    from rover_traction.traction_controller_node import PARAMETER_DEFAULTS
+    from rover_nodes.traction_controller_node import PARAMETER_DEFAULTS
     installed = ros_ws_install / PACKAGE / "share" / PACKAGE / "config" / "traction_controller.yaml"
     assert yaml.safe_load(installed.read_text())[NODE]["ros__parameters"]["controller"] == "fuzzy"
     names = [n for n in PARAMETER_DEFAULTS if n != "joint_states_timeout_s"]

@@ -1,8 +1,8 @@
 """force_estimator: its pure functions, and the node as a real process (oracle forces, diagnostics, faults, exit).
 
-The node runs as the colcon-installed executable, started as ``ros2 run rover_sim_node force_estimator`` does
+The node runs as the colcon-installed executable, started as ``ros2 run rover_nodes force_estimator`` does
 (a bash sourcing ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
-``<prefix>/lib/rover_sim_node/force_estimator``).  The test process publishes a terrain, a ``/posture`` and
+``<prefix>/lib/rover_nodes/force_estimator``).  The test process publishes a terrain, a ``/posture`` and
 ``/joint_states`` from an rclpy node of its own context in the test's ROS domain, and compares what comes back
 with :func:`rover_model.statics.planar_response` computed here on the same terrain (the cloud read back) and the
 same posture.  Every wait is bounded by a deadline.
@@ -18,7 +18,7 @@ from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_
 
 pytestmark = pytest.mark.ros
 
-PACKAGE = "rover_sim_node"
+PACKAGE = "rover_nodes"
 EXECUTABLE = "force_estimator"
 START_TIMEOUT_S = 20.0   # process start, discovery and the first diagnostics
 REPLY_TIMEOUT_S = 10.0   # one service reply or one result
@@ -37,7 +37,7 @@ def ros():
     from rover_model.stability import stability_margin
     from rover_model.statics import planar_response
     from rover_msgs_py import markers
-    from rover_sim_node import force_estimator
+    from rover_nodes import force_estimator_node as force_estimator
 
     return ros_modules(terrain=terrain_mod, preset=preset, solve_posture=solve_posture,
                        planar_response=planar_response, stability_margin=stability_margin, WheelState=WheelState,

@@ -1,6 +1,6 @@
 # Parameters of the traction_controller node (package rover_traction), every one at its default.
 # Units are in the names; ranges and meanings: `ros2 param describe /traction_controller <name>` or the
-# docstring of rover_traction/traction_controller_node.py.
+# docstring of rover_nodes/traction_controller_node.py.
 #
 #   ros2 run rover_traction traction_controller --ros-args \
 #     --params-file $(ros2 pkg prefix rover_traction)/share/rover_traction/config/traction_controller.yaml

@@ -1,4 +1,4 @@
-# Parameters of terrain_server (ros2 run rover_sim_node terrain_server --ros-args --params-file <this file>).
+# Parameters of terrain_server (ros2 run rover_nodes terrain_server --ros-args --params-file <this file>).
 terrain_server:
   ros__parameters:
     # A named terrain (step_then_slope, flat, slope, side_slope, step, ditch, mars, rough) or a terrain file

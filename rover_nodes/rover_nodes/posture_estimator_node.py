@@ -66,9 +66,9 @@ Parameters
 ``gravity_m_s2`` (double, m/s^2, [0.1, 100], default 9.80665)
     Magnitude of gravity where the rover drives.
 
-Run with ``ros2 run rover_sim_node posture_estimator`` (or the colcon-installed executable), e.g.
+Run with ``ros2 run rover_nodes posture_estimator`` (or the colcon-installed executable), e.g.
 ``posture_estimator --ros-args -p geometry:=lsr1 -p contact_model:=plane``, or with the parameter file
-``share/rover_sim_node/config/posture_estimator.yaml``.  An invalid start value stops the node with the reason
+``share/rover_nodes/config/posture_estimator.yaml``.  An invalid start value stops the node with the reason
 (exit status 1).  Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set,
 discovery is kept to this machine (``LOCALHOST``).
 """

@@ -1,13 +1,13 @@
 """``stack``: run the whole node suite on one scenario, each node its own process, and summarise the run.
 
-``ros2 run rover_sim_node stack`` does what a launch file does (and what ``stack.launch.py`` does for
+``ros2 run rover_nodes stack`` does what a launch file does (and what ``stack.launch.py`` does for
 ``ros2 launch`` users, from the same node list, :func:`stack_nodes`): it starts
 
-* ``terrain_server`` (rover_sim_node) with the scenario's terrain, written to a file in the run folder so that
+* ``terrain_server`` (rover_nodes) with the scenario's terrain, written to a file in the run folder so that
   the map on ``/terrain`` is exactly the simulator's;
-* ``sim`` (rover_sim_node), the simulator standing in for the motors and tachometers, publishing ``/clock``;
+* ``sim`` (rover_nodes), the simulator standing in for the motors and tachometers, publishing ``/clock``;
 * ``traction_controller`` (rover_traction) with the chosen controller;
-* ``posture_estimator`` and ``force_estimator`` (rover_sim_node);
+* ``posture_estimator`` and ``force_estimator`` (rover_nodes);
 
 each from its ``share/<package>/config/<node>.yaml`` parameter file, with ``use_sim_time`` and the stack's
 overrides. Executables are found the way ``ros2 run`` finds them, through the ament index
@@ -168,16 +168,16 @@ def stack_nodes(options: StackOptions, terrain_file: str | os.PathLike[str], tas
     # The force estimator's slip ratios are against the scenario's own friction.
     forces = {**estimators, "mu_static": float(task.mu_static), "mu_dynamic": float(task.mu_dynamic)}
     return [
-        NodeLaunch("terrain_server", "rover_sim_node", "terrain_server", "rover_sim_node.terrain_server",
+        NodeLaunch("terrain_server", "rover_nodes", "terrain_server", "rover_nodes.terrain_server_node",
                    {"terrain": str(terrain_file)}, "terrain_server.yaml"),
-        NodeLaunch("sim", "rover_sim_node", "sim", "rover_sim_node.sim", sim, "sim.yaml"),
-        NodeLaunch("traction_controller", "rover_traction", "traction_controller",
-                   "rover_traction.traction_controller_node",
+        NodeLaunch("sim", "rover_nodes", "sim", "rover_nodes.sim_node", sim, "sim.yaml"),
+        NodeLaunch("traction_controller", "rover_nodes", "traction_controller",
+                   "rover_nodes.traction_controller_node",
                    {**sim_time, "controller": options.controller, "geometry": options.geometry,
                     "control_period_s": 1.0 / float(options.control_rate_hz)}, "traction_controller.yaml"),
-        NodeLaunch("posture_estimator", "rover_sim_node", "posture_estimator", "rover_sim_node.posture_estimator",
+        NodeLaunch("posture_estimator", "rover_nodes", "posture_estimator", "rover_nodes.posture_estimator_node",
                    estimators, "posture_estimator.yaml"),
-        NodeLaunch("force_estimator", "rover_sim_node", "force_estimator", "rover_sim_node.force_estimator",
+        NodeLaunch("force_estimator", "rover_nodes", "force_estimator", "rover_nodes.force_estimator_node",
                    forces, "force_estimator.yaml"),
     ]
 

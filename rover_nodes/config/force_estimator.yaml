@@ -1,5 +1,5 @@
 # Parameters of the force_estimator node, every one at its default value.
-# Use: force_estimator --ros-args --params-file <share>/rover_sim_node/config/force_estimator.yaml
+# Use: force_estimator --ros-args --params-file <share>/rover_nodes/config/force_estimator.yaml
 force_estimator:
   ros__parameters:
     geometry: fsrl                    # preset (fsrl, lsr1) or geometry parameter file (.yaml), the posture

@@ -1,8 +1,8 @@
 """terrain_server as a real process: latched terrain, parameter services, diagnostics, clean shutdown.
 
-The server is the colcon-installed executable, started as ``ros2 run rover_sim_node terrain_server`` does:
+The server is the colcon-installed executable, started as ``ros2 run rover_nodes terrain_server`` does:
 in an environment sourced from ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
-``<prefix>/lib/rover_sim_node/terrain_server``.  The test process talks to it through an rclpy node of its own
+``<prefix>/lib/rover_nodes/terrain_server``.  The test process talks to it through an rclpy node of its own
 context in the test's ROS domain.  Every wait is bounded by a deadline.
 """
 
@@ -15,7 +15,7 @@ from ros_helpers import GraphClient, assert_refused_at_start, node_fixture, ros_
 
 pytestmark = pytest.mark.ros
 
-PACKAGE = "rover_sim_node"
+PACKAGE = "rover_nodes"
 EXECUTABLE = "terrain_server"
 START_TIMEOUT_S = 15.0   # process start, discovery and the first diagnostics
 REPLY_TIMEOUT_S = 10.0   # one service reply or one message

@@ -74,8 +74,8 @@ Parameters
 ``diagnostics_period_s``: ranges in :data:`PARAMETER_RANGES`, all settable at run time.  An invalid value is
 refused with a reason; at start-up it stops the node with the reason (exit status 1).
 
-Run with ``ros2 run rover_sim_node force_estimator`` (or the colcon-installed executable), e.g.
-``force_estimator --ros-args --params-file share/rover_sim_node/config/force_estimator.yaml``.  Unless
+Run with ``ros2 run rover_nodes force_estimator`` (or the colcon-installed executable), e.g.
+``force_estimator --ros-args --params-file share/rover_nodes/config/force_estimator.yaml``.  Unless
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set, discovery is kept to this
 machine (``LOCALHOST``).
 """

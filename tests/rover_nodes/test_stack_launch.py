@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from rover_sim_node import stack
+from rover_nodes import stack
 
 pytestmark = pytest.mark.ros      # the launch file imports rover_msgs_py (rclpy)
 
-LAUNCH_FILE = Path(__file__).resolve().parents[2] / "rover_sim_node" / "launch" / "stack.launch.py"
+LAUNCH_FILE = Path(__file__).resolve().parents[2] / "rover_nodes" / "launch" / "stack.launch.py"
 
 
 class _Recorder:

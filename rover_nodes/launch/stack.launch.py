@@ -1,11 +1,11 @@
-"""Launch the rover node suite on one scenario: ``ros2 launch rover_sim_node stack.launch.py``.
+"""Launch the rover node suite on one scenario: ``ros2 launch rover_nodes stack.launch.py``.
 
-The same nodes, parameter files and overrides as ``ros2 run rover_sim_node stack`` starts (both take them from
-:func:`rover_sim_node.stack.stack_nodes`); the stack also publishes the desired speed on ``/cmd_vel`` and
+The same nodes, parameter files and overrides as ``ros2 run rover_nodes stack`` starts (both take them from
+:func:`rover_nodes.stack.stack_nodes`); the stack also publishes the desired speed on ``/cmd_vel`` and
 summarises the run, which a launch file does not (the traction controller's ``default_speed_m_s`` drives the
 rover until a ``/cmd_vel`` arrives). Arguments::
 
-    ros2 launch rover_sim_node stack.launch.py scenario:=step_then_slope controller:=pi lockstep:=true
+    ros2 launch rover_nodes stack.launch.py scenario:=step_then_slope controller:=pi lockstep:=true
 """
 
 import os
@@ -19,7 +19,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from rover_msgs_py.node_runtime import default_discovery_range
-from rover_sim_node.stack import (DEFAULT_CONTROLLER, DEFAULT_SCENARIO, StackOptions, scenario_task, stack_nodes,
+from rover_nodes.stack import (DEFAULT_CONTROLLER, DEFAULT_SCENARIO, StackOptions, scenario_task, stack_nodes,
                                   write_terrain)
 
 ARGUMENTS = (
