@@ -10,6 +10,10 @@ at the boundary, so that nothing past it touches ROS.
 * :mod:`rover_msgs_py.errors` - :class:`MessageError`, raised for malformed messages.
 * :mod:`rover_msgs_py.node_runtime` - ``run_node``, which every node's ``main()``
   calls: discovery range, start-up errors, clean exit on SIGINT/SIGTERM.
+* Bags (rosbag2's format, without rclpy; imported on their own): :mod:`~rover_msgs_py.bag_qos`
+  (recorded QoS), :mod:`~rover_msgs_py.bag_metadata` (``metadata.yaml``, versions 1-9),
+  :mod:`~rover_msgs_py.bag_types` (message definitions, CDR decoding), :mod:`~rover_msgs_py.bag_storage`
+  (MCAP and sqlite3 files), :mod:`~rover_msgs_py.bag_writer`, :mod:`~rover_msgs_py.bag_reader`.
 
 Unlike :mod:`rover_model` and :mod:`rover_traction`, this package imports rclpy
 and the message packages.
