@@ -43,6 +43,7 @@ setup(
             'posture_estimator = rover_nodes.posture_estimator_node:main',
             'traction_controller = rover_nodes.traction_controller_node:main',
             'stack = rover_nodes.stack:main',
+            'bag = rover_nodes.bag_node:main',
         ],
     },
 )

@@ -9,12 +9,17 @@
 #   4. the colcon workspace ros_ws/ built with the venv's colcon
 #      (--symlink-install), which gives the ament index and the `ros2 run`
 #      layout install/<pkg>/lib/<pkg>/<executable>;
-#   5. the simulator's compiled control period (numba) built into numba's cache.
+#   5. the simulator's compiled control period (numba) built into numba's cache;
+#   6. the independent bag reader's npm packages (tests/js, Foxglove's MCAP and
+#      ROS 2 CDR libraries) installed with `npm ci` from the committed lock file.
+#      Without node/npm the step is skipped with a message, unless
+#      ROVER_REQUIRE_ROS is set (then it is an error).
 #
-# Steps 2, 4 and 5 are skipped when their stamp file holds the hash of the same
+# Steps 2, 4, 5 and 6 are skipped when their stamp file holds the hash of the same
 # inputs (requirements.txt and the interpreter for step 2; the package manifests,
 # setup files, Python package folders and data files for step 4; the compiled
-# modules for step 5), so a second run takes well under a second.
+# modules for step 5; the lock file and node's version for step 6), so a second
+# run takes well under a second.
 #
 # Environment: PYTHON picks the interpreter that creates the venv (default
 # python3, then python3.11); ROS_AUTOMATIC_DISCOVERY_RANGE is exported as
@@ -156,6 +161,27 @@ if [ "$(cat "$JIT_STAMP" 2>/dev/null)" != "$jit_hash" ]; then
     fi
     printf '%s\n' "$jit_hash" >"$JIT_STAMP"
     say "compiled in $((SECONDS - start)) s"
+fi
+
+# --- 6. the independent bag reader (npm) ---------------------------------------
+JS_DIR="$ROVER_ROOT/tests/js"
+JS_STAMP="$JS_DIR/node_modules/.rover-npm.sha256"
+if command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1; then
+    js_hash="$( { cat "$JS_DIR/package-lock.json"; node --version; } | hash_stdin )"
+    if [ "$(cat "$JS_STAMP" 2>/dev/null)" != "$js_hash" ]; then
+        say "installing the bag reader's npm packages (tests/js; log: tests/js/npm-ci.log)"
+        start=$SECONDS
+        if ! (cd "$JS_DIR" && npm ci --no-audit --no-fund >"$JS_DIR/npm-ci.log" 2>&1); then
+            tail -n 20 "$JS_DIR/npm-ci.log" >&2
+            die "npm ci failed in tests/js (full log: tests/js/npm-ci.log)"
+        fi
+        printf '%s\n' "$js_hash" >"$JS_STAMP"
+        say "npm packages installed in $((SECONDS - start)) s"
+    fi
+elif [ -n "${ROVER_REQUIRE_ROS:-}" ] && [ "${ROVER_REQUIRE_ROS}" != 0 ]; then
+    die "node and npm are needed for the independent bag reader (tests/js); install Node.js 18 or newer"
+else
+    say "node/npm not found: skipping the bag reader's npm packages (the tests that use it will skip)"
 fi
 
 say "ready: $ROVER_VENV/bin/python; ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"

@@ -36,7 +36,8 @@ EXEC_DEPENDS = {
 EXECUTABLES = {
     'rover_model': ['posture_demo', 'statics_figures'],
     'rover_traction': ['rover-eval'],
-    'rover_nodes': ['terrain_server', 'sim', 'traction_controller', 'posture_estimator', 'force_estimator', 'stack'],
+    'rover_nodes': ['terrain_server', 'sim', 'traction_controller', 'posture_estimator', 'force_estimator', 'stack',
+                    'bag'],
 }
 
 EMAIL = re.compile(r'^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$')
