@@ -6,10 +6,17 @@
 #
 #     ./scripts/run.sh --help
 #     ./scripts/run.sh --scenario step_then_slope --controller pi --lockstep
+#     ./scripts/run.sh --switch-controller 20:pi        # a controller switch, recorded
+#     ./scripts/run.sh --no-bag                         # do not record the run
+#
+# The run is recorded into a new bag under bags/ of this checkout (ROVER_BAG_DIR
+# chooses another folder; --bag PATH one bag); the stack prints where.
 set -euo pipefail
 
 "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 . "$(dirname "${BASH_SOURCE[0]}")/env.sh"
+
+export ROVER_BAG_DIR="${ROVER_BAG_DIR:-$ROVER_ROOT/bags}"
 
 set +u   # the workspace's setup scripts read unset variables
 . "$ROVER_WS/install/setup.bash"

@@ -42,14 +42,16 @@ def fixture_messages():
     store = _store()
     t = store.types
     stamp = t["builtin_interfaces/msg/Time"]
-    messages = [("/fixture/latched", T0_NS, store.serialize_cdr(t["std_msgs/msg/String"](data="latched map"),
-                                                               "std_msgs/msg/String"))]
+    def cdr(msg, type_name):
+        return bytes(store.serialize_cdr(msg, type_name))
+
+    messages = [("/fixture/latched", T0_NS, cdr(t["std_msgs/msg/String"](data="latched map"), "std_msgs/msg/String"))]
     layout = t["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
     import numpy as np
     for k in range(20):
         when = T0_NS + k * 50_000_000
         numbers = t["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array([float(k), 0.5 * k]))
-        messages.append(("/fixture/numbers", when, store.serialize_cdr(numbers, "std_msgs/msg/Float64MultiArray")))
+        messages.append(("/fixture/numbers", when, cdr(numbers, "std_msgs/msg/Float64MultiArray")))
         when_imu = when + 25_000_000
         header = t["std_msgs/msg/Header"](stamp=stamp(sec=when_imu // 10**9, nanosec=when_imu % 10**9),
                                           frame_id="base_link")
@@ -59,7 +61,7 @@ def fixture_messages():
             orientation_covariance=np.full(9, -1.0), angular_velocity=vector(x=0.0, y=0.0, z=0.0),
             angular_velocity_covariance=np.zeros(9), linear_acceleration=vector(x=0.0, y=0.0, z=9.81 + 0.01 * k),
             linear_acceleration_covariance=np.zeros(9))
-        messages.append(("/fixture/imu", when_imu, store.serialize_cdr(imu, "sensor_msgs/msg/Imu")))
+        messages.append(("/fixture/imu", when_imu, cdr(imu, "sensor_msgs/msg/Imu")))
     return sorted(messages, key=lambda m: m[1])
 
 

@@ -6,7 +6,7 @@ them) and the player plays what ``ros2 bag record`` wrote (metadata versions 4 t
 format is in :mod:`rover_msgs_py` (``bag_*`` modules); this module is the ROS side and the command line.
 
 ``bag record`` (node ``rosbag2_recorder``) subscribes with raw subscriptions (the CDR bytes as published, never
-deserialised) to the suite's topics (:data:`rover_msgs_py.interface.TOPICS`) by default, or to a list,
+deserialised) to the suite's topics (:data:`rover_msgs_py.interface.TOPICS`) and ``/parameter_events`` by default, or to a list,
 ``--all`` or ``--regex``, less ``--exclude-regex`` / ``--exclude-topics``.  It looks for new topics every
 ``--polling-interval`` ms, and subscribes to each with the QoS its publishers offer (reliable only if all are,
 transient local only if all are: then it also gets what was latched before it joined) and records their
@@ -65,13 +65,16 @@ from rover_msgs_py.errors import BagError
 from rover_msgs_py.interface import CLOCK_QOS, CLOCK_TOPIC, TOPICS
 from rover_msgs_py.node_runtime import run_node
 
-__all__ = ["RECORDER_NODE", "PLAYER_NODE", "TopicFilter", "RecordOptions", "PlayOptions", "message_class",
+__all__ = ["RECORDER_NODE", "PLAYER_NODE", "DEFAULT_RECORD_TOPICS", "TopicFilter", "RecordOptions", "PlayOptions", "message_class",
            "default_bag_name", "BagRecorder", "BagPlayer", "main"]
 
 #: Default node name of the recorder (rosbag2's).
 RECORDER_NODE = "rosbag2_recorder"
 #: Default node name of the player (rosbag2's); its services are ``/<name>/pause`` etc.
 PLAYER_NODE = "rosbag2_player"
+#: What ``bag record`` records when given no topic: the suite's topics, and the parameter changes (a controller
+#: switch) of every node.
+DEFAULT_RECORD_TOPICS = (*TOPICS, "/parameter_events")
 # The recorder's subscription history: the executor may fall behind a burst; DDS then keeps this many.
 _SUBSCRIPTION_DEPTH = 1000
 _FLUSH_PERIOD_S = 0.1
@@ -626,7 +629,7 @@ def _record_options(args) -> RecordOptions:
                            chunk_interval_s=args.chunk_interval, custom_data=custom)
     topics = TopicFilter(topics=tuple(args.topics_positional) + tuple(args.topics), all_topics=args.all,
                          regex=args.regex, exclude_regex=args.exclude_regex, exclude_topics=tuple(args.exclude_topics),
-                         default=tuple(TOPICS), include_hidden=args.include_hidden_topics)
+                         default=DEFAULT_RECORD_TOPICS, include_hidden=args.include_hidden_topics)
     return RecordOptions(output=args.output or Path(default_bag_name()), topics=topics, writer=writer,
                          use_sim_time=args.use_sim_time, node_name=args.node_name,
                          polling_interval_s=args.polling_interval / 1000.0, progress_period_s=args.progress_period)
@@ -670,6 +673,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command in ("info", "recover", "report"):
             return _offline(args)
         options = _record_options(args) if args.command == "record" else _play_options(args)
+    except BrokenPipeError:          # the reader of stdout left (| head)
+        return 0
     except (BagError, _Error) as error:
         print(f"{program}: {error}", file=sys.stderr)
         return 1

@@ -22,6 +22,12 @@ writes it as JSON. It stops every node with SIGINT (then SIGTERM, then SIGKILL) 
 Exit status: 0 when the trial ended (whatever its outcome), 1 when a node failed or the run did not finish in
 time, 2 for bad arguments, 130 on Ctrl-C.
 
+Unless ``--no-bag``, the run is recorded, from before the first node starts, by ``bag record`` (the suite's
+topics, :mod:`rover_nodes.bag_node`) into ``--bag`` (default ``$ROVER_BAG_DIR/run_<date>-<time>_<scenario>_
+<controller>``, ``ROVER_BAG_DIR`` defaulting to ``bags``); ``--switch-controller T:NAME`` sets the traction
+controller's ``controller`` parameter when the simulated time reaches ``T`` s, a switch the bag shows (the
+controller's status on ``/diagnostics``, ``/parameter_events``).
+
 Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set, every process keeps
 discovery to this machine (``LOCALHOST``).
 """
@@ -37,12 +43,12 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 __all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "scenario_task", "write_terrain",
-           "resolve_command", "run_stack", "main",
+           "resolve_command", "recorder_command", "default_bag", "run_stack", "main",
            "DEFAULT_SCENARIO", "DEFAULT_CONTROLLER"]
 
 #: The default scenario: see the README (the thesis's step-then-slope course is ``--scenario step_then_slope``).
@@ -51,6 +57,7 @@ DEFAULT_SCENARIO = "slope18_verge"
 DEFAULT_CONTROLLER = "fuzzy"
 _CONTROLLERS = ("fuzzy", "pi", "off")
 _STOP_TIMEOUT_S = 10.0
+_RECORDER_READY_TIMEOUT_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -231,6 +238,24 @@ def resolve_command(node: NodeLaunch) -> list[str]:
     return command + args
 
 
+#: Node name of the stack's recorder.
+RECORDER_NAME = "bag_recorder"
+
+
+def recorder_command(bag: Path) -> list[str]:
+    """The command line of the run's recorder: ``bag record`` of the suite's topics into ``bag``."""
+    command = resolve_command(NodeLaunch(RECORDER_NAME, "rover_nodes", "bag", "rover_nodes.bag_node"))
+    at = command.index("--ros-args")
+    return command[:at] + ["record", "-o", str(bag), "--storage-preset-profile", "zstd_fast", "--progress-period",
+                           "10"] + command[at:]
+
+
+def default_bag(options: StackOptions) -> Path:
+    """``$ROVER_BAG_DIR/run_<date>-<time>_<scenario>_<controller>`` (``ROVER_BAG_DIR`` default ``bags``)."""
+    stamp = time.strftime("%Y_%m_%d-%H_%M_%S")
+    return Path(os.environ.get("ROVER_BAG_DIR", "bags")) / f"run_{stamp}_{options.scenario}_{options.controller}"
+
+
 @dataclass(frozen=True)
 class RunSummary:
     """What a run of the stack did.
@@ -317,6 +342,48 @@ class _Monitor:
             if margin is not None:
                 self.min_margin = min(self.min_margin, margin)
 
+    def follow_clock(self) -> None:
+        """Keep ``self.clock_s``, the simulated time of ``/clock`` (for controller switches on time)."""
+        from rover_msgs_py.interface import CLOCK_TOPIC, TOPICS
+
+        spec = TOPICS[CLOCK_TOPIC]
+        self.clock_s = 0.0
+        self.node.create_subscription(spec.msg_type, CLOCK_TOPIC, self._on_clock, spec.qos)
+
+    def _on_clock(self, msg) -> None:
+        self.clock_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def set_controller(self, name: str) -> None:
+        """Ask the traction controller to switch to ``name`` (``ros2 param set``; the reply is not awaited)."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        if not hasattr(self, "_set_parameters"):
+            self._set_parameters = self.node.create_client(SetParameters, "/traction_controller/set_parameters")
+        self._set_parameters.call_async(SetParameters.Request(
+            parameters=[Parameter("controller", value=name).to_parameter_msg()]))
+
+    def recorder_ready(self) -> bool:
+        """The recorder subscribes to every interface topic that has a publisher, the simulator's among them."""
+        from rover_msgs_py.interface import JOINT_STATES_TOPIC, TOPICS
+
+        published = [t for t in TOPICS if self.node.count_publishers(t)]
+        return JOINT_STATES_TOPIC in published and all(
+            any(info.node_name == RECORDER_NAME for info in self.node.get_subscriptions_info_by_topic(t))
+            for t in published)
+
+    def resume_sim(self, timeout_s: float) -> bool:
+        """Call ``/sim/pause`` with ``data: false``; whether the simulator said it runs."""
+        from rover_msgs_py.interface import SERVICES, SIM_PAUSE_SERVICE
+
+        srv_type = SERVICES[SIM_PAUSE_SERVICE].srv_type
+        client = self.node.create_client(srv_type, SIM_PAUSE_SERVICE)
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return False
+        future = client.call_async(srv_type.Request(data=False))
+        self._rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout_s)
+        return future.done() and future.result().success
+
     def spin_once(self, timeout_s: float) -> None:
         self._rclpy.spin_once(self.node, timeout_sec=timeout_s)
 
@@ -356,7 +423,8 @@ def _tail(path: Path, lines: int = 15) -> str:
 
 
 def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float = 5.0,
-              wall_timeout_s: float | None = None, echo=print) -> RunSummary:
+              wall_timeout_s: float | None = None, echo=print, bag: Path | None = None,
+              switches: Sequence[tuple[float, str]] = ()) -> RunSummary:
     """Start the nodes, run the scenario to its end and return the summary (the nodes are stopped on return).
 
     Parameters
@@ -371,6 +439,10 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
         times 3, plus 60 s).
     echo : callable(str)
         Where progress and the summary go.
+    bag : Path, optional
+        Record the run into this new bag folder (``bag record``, started before the nodes, stopped with them).
+    switches : sequence of (float, str)
+        ``(simulated time s, controller)``: switch the traction controller then.
 
     Returns
     -------
@@ -385,6 +457,9 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     time_limit = options.time_limit_s or task.time_limit_s
     terrain_file = write_terrain(options, run_dir, task)
     nodes = stack_nodes(options, terrain_file, task)
+    if bag is not None:   # the simulator waits, paused, until the recorder has every topic
+        nodes = [replace(n, parameters={**n.parameters, "start_paused": True}) if n.name == "sim" else n
+                 for n in nodes]
     if wall_timeout_s is None:
         pace = 1.0 if options.lockstep else options.real_time_factor
         wall_timeout_s = 3.0 * time_limit / pace + 60.0
@@ -398,7 +473,16 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     start = time.monotonic()
     rclpy.init()
     monitor = _Monitor(task.desired_wheel_speed_rad_s * task.geometry.wheel_radius_m)
+    pending = sorted(switches)
+    if pending:
+        monitor.follow_clock()
     try:
+        if bag is not None:
+            logs[RECORDER_NAME] = run_dir / f"{RECORDER_NAME}.log"
+            with open(logs[RECORDER_NAME], "w") as log:
+                processes[RECORDER_NAME] = subprocess.Popen(recorder_command(bag), stdout=log,
+                                                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+            echo(f"stack: recording the run into {bag}")
         for node in nodes:
             logs[node.name] = run_dir / f"{node.name}.log"
             command = resolve_command(node)
@@ -412,6 +496,16 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
         echo(f"stack: scenario {options.scenario} ({task.terrain.name}), controller {options.controller}, "
              f"goal {task.goal_distance_m:.2f} m, time limit {time_limit:.0f} s, "
              + ("lockstep" if options.lockstep else f"real-time factor {options.real_time_factor:g}"))
+        if bag is not None:
+            deadline = time.monotonic() + _RECORDER_READY_TIMEOUT_S
+            recorder = processes[RECORDER_NAME]
+            while not monitor.recorder_ready() and time.monotonic() < deadline and recorder.poll() is None:
+                monitor.spin_once(0.1)
+            if not monitor.recorder_ready():
+                echo(f"stack: the recorder did not subscribe to every topic in {_RECORDER_READY_TIMEOUT_S:.0f} s; "
+                     "starting anyway")
+            if not monitor.resume_sim(_STOP_TIMEOUT_S):
+                echo("stack: the simulator did not resume (/sim/pause false)")
         last_progress = time.monotonic()
         while True:
             monitor.spin_once(0.1)
@@ -429,6 +523,11 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
             if sim_outcome and sim_outcome not in ("RUNNING", "running"):
                 outcome = sim_outcome
                 break
+            while pending and monitor.clock_s >= pending[0][0]:
+                at, controller = pending.pop(0)
+                echo(f"stack: t = {monitor.clock_s:6.2f} s  switching the traction controller to {controller} "
+                     f"(asked for {at:g} s)")
+                monitor.set_controller(controller)
             if sim_time >= time_limit:
                 outcome = "TIMEOUT"
                 break
@@ -457,6 +556,11 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
         monitor.close()
         rclpy.try_shutdown()
         _stop(processes)
+    if bag is not None:
+        if (bag / "metadata.yaml").is_file():
+            echo(f"stack: the run is recorded in {bag} (bag info {bag})")
+        else:
+            echo(f"stack: the recorder wrote no bag; see {logs[RECORDER_NAME]}")
     sim_time = _number(sim.get("time_s")) or 0.0
     summary = RunSummary(
         scenario=options.scenario, controller=options.controller, outcome=outcome, sim_time_s=sim_time,
@@ -492,7 +596,26 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--run-dir", type=Path, default=None,
                    help="folder for logs, the terrain file and summary.json (default: a new temporary folder)")
     p.add_argument("--progress-period-s", type=float, default=5.0, help="wall seconds between progress lines")
+    recording = p.add_mutually_exclusive_group()
+    recording.add_argument("--bag", type=Path, default=None,
+                           help="record the run into this new bag folder (default: $ROVER_BAG_DIR, else bags/, "
+                                "run_<date>-<time>_<scenario>_<controller>)")
+    recording.add_argument("--no-bag", action="store_true", help="do not record the run")
+    p.add_argument("--switch-controller", action="append", default=[], metavar="T:NAME",
+                   help="switch the traction controller to NAME at simulated time T s (repeatable)")
     return p
+
+
+def _switch(text: str) -> tuple[float, str]:
+    at, sep, name = text.partition(":")
+    try:
+        value = float(at)
+    except ValueError:
+        value = math.nan
+    if not sep or not math.isfinite(value) or value < 0 or name not in _CONTROLLERS:
+        raise ValueError(f"--switch-controller takes T:NAME with T >= 0 s and NAME one of {', '.join(_CONTROLLERS)}; "
+                         f"got {text!r}")
+    return value, name
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -503,12 +626,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                                lockstep=args.lockstep, real_time_factor=args.real_time_factor,
                                control_rate_hz=args.control_rate_hz, randomise=args.randomise, seed=args.seed,
                                time_limit_s=args.time_limit_s)
+        switches = [_switch(text) for text in args.switch_controller]
     except ValueError as error:
         print(f"stack: {error}", file=sys.stderr)
         return 2
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="rover_stack_"))
+    bag = None if args.no_bag else (args.bag or default_bag(options))
+    if bag is not None and (bag.exists() or bag.is_symlink()):
+        print(f"stack: {bag} exists already; not overwriting it (choose another --bag, or --no-bag)", file=sys.stderr)
+        return 2
     summary = run_stack(options, run_dir=run_dir, progress_period_s=args.progress_period_s,
-                        echo=lambda text: print(text, flush=True))
+                        echo=lambda text: print(text, flush=True), bag=bag, switches=switches)
     print(summary.text(), flush=True)
     print(f"stack: summary written to {run_dir / 'summary.json'}", flush=True)
     if summary.outcome == "INTERRUPTED":

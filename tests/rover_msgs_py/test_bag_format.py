@@ -42,7 +42,7 @@ def _store():
 
 
 def _cdr(type_name, **fields):
-    return _store().serialize_cdr(_store().types[type_name](**fields), type_name)
+    return bytes(_store().serialize_cdr(_store().types[type_name](**fields), type_name))
 
 
 # --------------------------------------------------------------------------------------------------------- QoS
