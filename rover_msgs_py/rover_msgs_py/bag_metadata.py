@@ -261,7 +261,8 @@ def parse_metadata(source: str | Mapping[str, Any]) -> BagMetadata:
     parsed_topics = tuple(_topic(t, i, version) for i, t in enumerate(topics))
     names = [t.name for t in parsed_topics]
     if len(set(names)) != len(names):
-        raise BagError(f"topics_with_message_count lists a topic twice: {sorted(n for n in set(names) if names.count(n) > 1)}")
+        twice = sorted(n for n in set(names) if names.count(n) > 1)
+        raise BagError(f"topics_with_message_count lists a topic twice: {', '.join(twice)}")
     return BagMetadata(
         version=version,
         storage_identifier=_text(get("storage_identifier"), "storage_identifier"),

@@ -4,9 +4,9 @@
 storage ``mcap`` or ``sqlite3``, one file or several, with MCAP chunk compression or rosbag2's ``file`` or
 ``message`` zstd compression.  Before anything is read it checks what a player relies on, and refuses with one
 sentence naming the file and the disagreement: every listed file exists and is whole (an MCAP file with its
-summary), the per-topic message counts and types of ``metadata.yaml`` are those of the files, and every topic
-of the files is in the metadata.  :meth:`Bag.messages` then merges the files' messages by log time
-(decompressing as needed).  A ``file``-compressed bag is decompressed into a temporary folder that
+summary), the per-topic message counts and types of ``metadata.yaml`` are those of the files, every topic of
+the files is in the metadata, and no storage file of the folder is left out of it.  :meth:`Bag.messages` then
+merges the files' messages by log time (decompressing as needed).  A ``file``-compressed bag is decompressed into a temporary folder that
 :meth:`Bag.close` removes.
 """
 
@@ -22,8 +22,8 @@ from typing import Iterable, Iterator, NamedTuple
 import zstandard
 
 from rover_msgs_py.bag_metadata import BagMetadata, TopicInfo, normalise_type_name, read_metadata
-from rover_msgs_py.bag_storage import (FileContent, StoredChannel, iter_mcap_messages, iter_sqlite3_messages,
-                                       read_mcap_content, read_sqlite3_content)
+from rover_msgs_py.bag_storage import (STORAGE_SUFFIXES, FileContent, StoredChannel, iter_mcap_messages,
+                                       iter_sqlite3_messages, read_mcap_content, read_sqlite3_content)
 from rover_msgs_py.errors import BagError
 
 __all__ = ["BagMessage", "Bag", "open_bag", "decompress_file"]
@@ -203,6 +203,12 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
         raise BagError(f"{folder}: compression format {metadata.compression_format!r} is not supported; zstd is")
     if not metadata.relative_file_paths:
         raise BagError(f"{folder}: metadata.yaml lists no storage file")
+    suffix = STORAGE_SUFFIXES[metadata.storage_identifier]
+    unlisted = sorted(p.name for p in folder.iterdir() if p.name.endswith((suffix, suffix + ".zstd"))
+                      and p.name not in metadata.relative_file_paths)
+    if unlisted:
+        raise BagError(f"{folder} holds {', '.join(unlisted)}, which metadata.yaml does not list (was its recorder "
+                       "killed?); `bag recover` rebuilds the bag from every file")
     tmp = tempfile.TemporaryDirectory(prefix="rover_bag_") if mode == "file" else None
     read_content = _STORAGES[metadata.storage_identifier][0]
     files: list[_File] = []

@@ -328,7 +328,8 @@ def run_summary(run: Run) -> dict:
 def comparison(first: dict, second: dict) -> dict:
     """Second run minus first, for the scalar results both have."""
     keys = ("distance_m", "energy_j", "min_stability_margin")
-    out = {k: second[k] - first[k] for k in keys if isinstance(first.get(k), float) and isinstance(second.get(k), float)}
+    out = {k: second[k] - first[k] for k in keys
+           if isinstance(first.get(k), float) and isinstance(second.get(k), float)}
     for key in ("max_slip_ratio", "max_torque_saturation"):
         a, b = _worst(first.get(key)), _worst(second.get(key))
         if a is not None and b is not None:

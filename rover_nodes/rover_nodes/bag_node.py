@@ -1,33 +1,12 @@
 """``bag``: record, play, inspect, recover and report rosbag2 bags, with ``ros2 bag``'s subcommands and options.
 
-rosbag2 and ros2cli cannot be installed here, so the suite brings its own recorder and player; the bags are
-rosbag2's own (metadata version 9, MCAP storage, CDR, message indexes: ``ros2 bag play`` and Foxglove open
-them) and the player plays what ``ros2 bag record`` wrote (metadata versions 4 to 9, MCAP or sqlite3).  The
-format is in :mod:`rover_msgs_py` (``bag_*`` modules); this module is the ROS side and the command line.
-
-``bag record`` (node ``rosbag2_recorder``) subscribes with raw subscriptions (the CDR bytes as published, never
-deserialised) to the suite's topics (:data:`rover_msgs_py.interface.TOPICS`) and ``/parameter_events`` by default, or to a list,
-``--all`` or ``--regex``, less ``--exclude-regex`` / ``--exclude-topics``.  It looks for new topics every
-``--polling-interval`` ms, and subscribes to each with the QoS its publishers offer (reliable only if all are,
-transient local only if all are: then it also gets what was latched before it joined) and records their
-offered profiles, so a latched topic replays latched.  Messages are stamped with the node's clock (sim time with
-``--use-sim-time``; what arrives before the first ``/clock``, such as a latched map, is written at the first
-clock time).  A chunk is closed when it is half a second old (``--chunk-interval``), so a SIGKILL loses about
-that much; SIGINT and SIGTERM close the bag cleanly.
-
-``bag play`` (node ``rosbag2_player``) publishes each message's bytes at its recorded time on an absolute
-schedule (:class:`rover_msgs_py.bag_schedule.PlaybackSchedule`), in a thread of its own while the executor
-serves the controls, with the QoS recorded for the topic.  Services under the node's name, as rosbag2's player
-names them: ``pause``, ``resume``, ``toggle_paused`` (``std_srvs/srv/Empty``), ``is_paused`` and
-``play_next`` (``std_srvs/srv/Trigger``: ``success`` is the answer); the rate is the parameter ``rate``
-(``ros2 param set /rosbag2_player rate 2.0``).  rosbag2's own service types (``rosbag2_interfaces``) are not
-installable here; the standard types with the same request and reply fields stand in.  ``--clock [Hz]``
-publishes ``/clock`` with the bag time (and the recorded ``/clock`` is then not replayed), so nodes with
-``use_sim_time`` follow the bag.
-
-``bag info``, ``bag recover`` and ``bag report`` need no ROS graph.  Every error in the input (a missing bag, a
-corrupt or truncated file, metadata that disagrees with its files, an unknown message type, an output path
-that exists) is one line on stderr, ``bag <subcommand>: <reason>``, and exit status 1; usage errors exit 2.
+rosbag2 and ros2cli cannot be installed here, so the suite brings its own recorder (:class:`BagRecorder`: raw
+subscriptions, the publishers' QoS recorded) and player (:class:`BagPlayer`: recorded times on an absolute
+schedule, the recorded QoS, rosbag2's control services); the bags are rosbag2's own (metadata version 9, MCAP,
+CDR, message indexes) and the format is in :mod:`rover_msgs_py` (the ``bag_*`` modules): this module is the ROS
+side and the command line.  The README's section on bags is the manual.  An error in the input (a missing bag, a
+corrupt or truncated file, metadata that disagrees with its files, an unknown message type, an output path that
+exists) is one line on stderr, ``bag <subcommand>: <reason>``, and exit status 1; usage errors exit 2.
 """
 
 from __future__ import annotations
@@ -65,8 +44,8 @@ from rover_msgs_py.errors import BagError
 from rover_msgs_py.interface import CLOCK_QOS, CLOCK_TOPIC, TOPICS
 from rover_msgs_py.node_runtime import run_node
 
-__all__ = ["RECORDER_NODE", "PLAYER_NODE", "DEFAULT_RECORD_TOPICS", "TopicFilter", "RecordOptions", "PlayOptions", "message_class",
-           "default_bag_name", "BagRecorder", "BagPlayer", "main"]
+__all__ = ["RECORDER_NODE", "PLAYER_NODE", "DEFAULT_RECORD_TOPICS", "TopicFilter", "RecordOptions", "PlayOptions",
+           "message_class", "default_bag_name", "BagRecorder", "BagPlayer", "main"]
 
 #: Default node name of the recorder (rosbag2's).
 RECORDER_NODE = "rosbag2_recorder"
@@ -198,6 +177,13 @@ def _print(text: str) -> None:
 
 class BagRecorder(Node):
     """``bag record``: raw subscriptions to the chosen topics, written into a new bag.
+
+    Topics are looked for every ``polling_interval_s``; each is subscribed with what its publishers offer
+    (:func:`rover_msgs_py.bag_qos.request_qos`: reliable only if all are, transient local only if all are, which
+    also brings what was latched before) and recorded with their offered profiles.  Messages are stamped with the
+    node's clock (sim time with ``use_sim_time``: what arrives before the first ``/clock``, a latched map, is
+    written at the first clock time).  Chunks older than the writer's ``chunk_interval_s`` are closed from a
+    timer, so a SIGKILL loses about that much; :meth:`destroy_node` (SIGINT, SIGTERM) closes the bag.
 
     Parameters
     ----------
@@ -343,6 +329,14 @@ class PlayOptions:
 
 class BagPlayer(Node):
     """``bag play``: the bag's messages published at their recorded times, in a thread of the node's own.
+
+    Each topic is offered with :func:`rover_msgs_py.bag_qos.playback_qos` of its recorded profiles.  Services
+    under the node's name, as rosbag2's player names them: ``pause``, ``resume``, ``toggle_paused``
+    (``std_srvs/srv/Empty``), ``is_paused`` and ``play_next`` (``std_srvs/srv/Trigger``, ``success`` the answer);
+    the rate is the parameter ``rate``.  rosbag2's own types (``rosbag2_interfaces``) are not installable here;
+    standard types with the same fields stand in.  With ``clock_hz`` it publishes ``/clock`` with the bag time
+    (the recorded ``/clock`` is then not replayed).  After the last message (unless looping) it waits for the
+    reliable subscribers' acknowledgements, then shuts its context down.
 
     Parameters
     ----------

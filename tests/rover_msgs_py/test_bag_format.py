@@ -3,7 +3,7 @@
 Reference values are rosbag2's own: the QoS strings and metadata layouts of its test bags and ``qos.cpp``, the
 hand-written fixtures of ``tests/rover_msgs_py/bag_fixtures`` (``tests/bag_fixtures.py`` writes their storage
 files with the ``mcap`` package's writer, not ours), and the ``mcap`` package's own reader for the files the
-suite writes.
+suite writes, which Foxglove's own TypeScript libraries must also read (``tests/foxglove_reader.py``).
 """
 
 import functools
@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from bag_fixtures import FIXTURE_NAMES, T0_NS, TOPIC_TYPES, fixture_messages, make_fixture_bag
+from foxglove_reader import foxglove_read
 from mcap.reader import make_reader
 
 from rover_msgs_py.bag_metadata import BagMetadata, TopicInfo, dump_metadata, parse_metadata, read_metadata
@@ -290,6 +291,12 @@ def test_bag_round_trip(tmp_path, options, n_files, suffix):
         assert list(bag.messages()) == sent
         assert list(bag.messages(["/numbers"])) == [m for m in sent if m[0] == "/numbers"]
         assert list(bag.messages(start_ns=T0_NS + 1_000_000_000)) == [m for m in sent if m[1] >= T0_NS + 10**9]
+    # A reader that is not ours (Foxglove's libraries) reads every file and decodes every message.
+    fox = foxglove_read(tmp_path / "bag", all_messages=["/chatter", "/numbers"])
+    assert fox["missing_fields"] == [] and [f["path"] for f in fox["files"]] == list(meta.relative_file_paths)
+    assert [m["data"] for m in fox["topics"]["/chatter"]["messages"]] == [f"hello {i}" for i in range(200)]
+    assert [m["data"] for m in fox["topics"]["/numbers"]["messages"]] == [[float(i)] for i in range(1, 200, 2)]
+    assert all(f["ordered"] and f["read"] == f["message_count"] for f in fox["files"])
 
 
 def test_decoder_reads_what_was_written(tmp_path):
