@@ -494,3 +494,35 @@ def test_every_subcommand_has_help(ros, capsys):
         assert done.value.code == 0
         text = capsys.readouterr().out
         assert all(option in text for option in options), (command, text)
+
+
+# ------------------------------------------------------------------------------------------------- timing
+TIMING_BAG_S = 60.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rate", [1.0, 2.0])
+def test_playback_keeps_recorded_intervals_over_a_60_s_bag(ros, graph, run_bag, tmp_path, rate):
+    from rclpy.qos import QoSProfile
+
+    from rover_msgs_py.bag_writer import BagWriter
+
+    rng = np.random.default_rng(12)
+    stamps = np.cumsum(rng.integers(5_000_000, 40_000_000, size=4000))        # irregular, 5 to 40 ms apart
+    stamps = 10**18 + stamps[stamps <= TIMING_BAG_S * 1e9]
+    writer = BagWriter(tmp_path / "bag")
+    handle = writer.add_topic("/tick", "std_msgs/msg/String")
+    for i, stamp in enumerate(stamps):
+        writer.write(handle, int(stamp), ros.serialize(ros.String(data=str(i))))
+    writer.close()
+    _play_into(graph, run_bag, tmp_path / "bag", {"/tick": (ros.String, QoSProfile(depth=1000))},
+               "--rate", str(rate), timeout_s=TIMING_BAG_S / rate + 30.0)
+    received = np.array([t for t, _ in graph.received["/tick"]])
+    assert len(received) == len(stamps)
+    expected = np.diff(stamps) * 1e-9 / rate
+    error = np.abs(np.diff(received) - expected)
+    assert np.median(error) < 0.002, f"median interval error {np.median(error) * 1e3:.2f} ms"
+    span, expected_span = received[-1] - received[0], (stamps[-1] - stamps[0]) * 1e-9 / rate
+    assert abs(span - expected_span) / expected_span < 0.005, (span, expected_span)
+    print(f"rate {rate:g}: {len(received)} messages over {span:.3f} s (expected {expected_span:.3f} s); interval "
+          f"error median {np.median(error) * 1e3:.3f} ms, 99th percentile {np.percentile(error, 99) * 1e3:.3f} ms")
