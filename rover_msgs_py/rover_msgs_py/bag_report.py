@@ -33,11 +33,11 @@ from rover_msgs_py.bag_reader import open_bag
 from rover_msgs_py.bag_types import MessageDecoder
 from rover_msgs_py.errors import BagError
 from rover_msgs_py.interface import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GROUND_TRUTH_POSE_TOPIC, JOINT_STATES_TOPIC,
-                                     ODOM_TOPIC, TORQUE_WARN_RATIO, WHEEL_CONTACT_TOPICS, WHEEL_EFFORT_COMMAND_TOPIC,
-                                     WHEEL_JOINTS, WHEEL_SLIP_TOPIC)
+                                     ODOM_TOPIC, POSTURE_TOPIC, TORQUE_WARN_RATIO, WHEEL_CONTACT_TOPICS,
+                                     WHEEL_EFFORT_COMMAND_TOPIC, WHEEL_JOINTS, WHEEL_SLIP_TOPIC)
 
 __all__ = ["Series", "Run", "load_run", "run_summary", "comparison", "plot_runs", "Report", "write_report",
-           "PLOTS"]
+           "PLOTS", "EstimateComparison", "compare_estimates", "IDENTICAL_N"]
 
 #: The figures written, ``name -> (title, panels)``; a panel is one quantity (see :data:`_PANELS`).
 PLOTS = {
@@ -451,3 +451,107 @@ def write_report(bags: Sequence[str | os.PathLike[str]], output: str | os.PathLi
     path = folder / "summary.json"
     path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     return Report(folder, tuple(plots), path, summary)
+
+
+# ------------------------------------------------------------------------------------------------- replay
+#: Two force estimates within this of each other, N, are the same computation (rounding aside).
+IDENTICAL_N = 1e-6
+
+
+@dataclass(frozen=True)
+class EstimateComparison:
+    """Estimates of a replay against those recorded in the run, at the stamps both have.
+
+    The estimators stamp each estimate with its input's stamp (the odometry's for the posture, the joint
+    state's for the forces), so the same input gives the same stamp in both; estimates are compared stamp by
+    stamp.  Errors are the largest over the matched stamps (``nan`` when none matched).
+
+    Attributes
+    ----------
+    posture_recorded, posture_matched : int
+        ``/posture`` estimates in the run, and how many the replay has at the same stamp.
+    position_error_m, orientation_error_rad : float
+        Largest distance between the two body positions, largest angle between the two orientations.
+    forces_recorded, forces_matched : int
+        Wheel contact estimates (``/wheel_contacts/*``, all wheels) in the run, and matched.
+    forces_identical : int
+        Matched ones equal to :data:`IDENTICAL_N` in normal and traction force (the same posture was used: the
+        force estimator pairs each joint state with the newest posture, which may differ between run and replay).
+    normal_force_error_n, traction_force_error_n : float
+        Largest difference of ``force.z`` (normal) and ``force.x`` (traction).
+    normal_force_error_p95_n : float
+        95th percentile of the normal force differences.
+    """
+
+    posture_recorded: int
+    posture_matched: int
+    position_error_m: float
+    orientation_error_rad: float
+    forces_recorded: int
+    forces_matched: int
+    forces_identical: int
+    normal_force_error_n: float
+    traction_force_error_n: float
+    normal_force_error_p95_n: float
+
+    def text(self) -> str:
+        """Two lines for the user."""
+        return "\n".join([
+            f"posture: {self.posture_matched} of {self.posture_recorded} recorded estimates replayed at their stamp; "
+            f"largest position error {self.position_error_m:.3g} m, orientation {self.orientation_error_rad:.3g} rad",
+            f"forces:  {self.forces_matched} of {self.forces_recorded} recorded wheel estimates replayed at their "
+            f"stamp, {self.forces_identical} identical; normal force error 95th percentile "
+            f"{self.normal_force_error_p95_n:.3g} N, largest {self.normal_force_error_n:.3g} N, traction "
+            f"{self.traction_force_error_n:.3g} N"])
+
+
+def _stamped(path, topics) -> dict[str, dict[int, object]]:
+    decoder = MessageDecoder()
+    out: dict[str, dict[int, object]] = {t: {} for t in topics}
+    with open_bag(path) as bag:
+        types = {t.name: t.type for t in bag.topics}
+        present = [t for t in topics if t in types]
+        for message in bag.messages(present):
+            msg = decoder.decode(types[message.topic], message.data, bag.definition(message.topic)[1])
+            out[message.topic][msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = msg
+    return out
+
+
+def _largest(values: list[float]) -> float:
+    return max(values) if values else math.nan
+
+
+def compare_estimates(original: str | os.PathLike[str], replay: str | os.PathLike[str]) -> EstimateComparison:
+    """Compare the posture and force estimates of ``replay`` with those recorded in ``original``.
+
+    Raises
+    ------
+    BagError
+        A bag cannot be opened.
+    """
+    topics = (POSTURE_TOPIC, *WHEEL_CONTACT_TOPICS)
+    before, after = _stamped(original, topics), _stamped(replay, topics)
+    position, angle = [], []
+    for stamp, old in before[POSTURE_TOPIC].items():
+        new = after[POSTURE_TOPIC].get(stamp)
+        if new is None:
+            continue
+        a, b = old.pose, new.pose
+        position.append(math.dist((a.position.x, a.position.y, a.position.z), (b.position.x, b.position.y,
+                                                                               b.position.z)))
+        dot = abs(sum(getattr(a.orientation, k) * getattr(b.orientation, k) for k in "xyzw"))
+        angle.append(2.0 * math.acos(min(1.0, dot)))
+    normal, traction, recorded = [], [], 0
+    for topic in WHEEL_CONTACT_TOPICS:
+        recorded += len(before[topic])
+        for stamp, old in before[topic].items():
+            new = after[topic].get(stamp)
+            if new is not None:
+                normal.append(abs(new.wrench.force.z - old.wrench.force.z))
+                traction.append(abs(new.wrench.force.x - old.wrench.force.x))
+    identical = sum(1 for n, t in zip(normal, traction) if n <= IDENTICAL_N and t <= IDENTICAL_N)
+    return EstimateComparison(posture_recorded=len(before[POSTURE_TOPIC]), posture_matched=len(position),
+                              position_error_m=_largest(position), orientation_error_rad=_largest(angle),
+                              forces_recorded=recorded, forces_matched=len(normal), forces_identical=identical,
+                              normal_force_error_n=_largest(normal), traction_force_error_n=_largest(traction),
+                              normal_force_error_p95_n=float(np.percentile(normal, 95)) if normal else math.nan)

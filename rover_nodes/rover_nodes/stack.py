@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 __all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "scenario_task", "write_terrain",
-           "resolve_command", "recorder_command", "default_bag", "run_stack", "main",
+           "resolve_command", "bag_command", "recorder_command", "default_bag", "run_stack", "replay_run", "main",
            "DEFAULT_SCENARIO", "DEFAULT_CONTROLLER"]
 
 #: The default scenario: see the README (the thesis's step-then-slope course is ``--scenario step_then_slope``).
@@ -242,12 +242,19 @@ def resolve_command(node: NodeLaunch) -> list[str]:
 RECORDER_NAME = "bag_recorder"
 
 
-def recorder_command(bag: Path) -> list[str]:
-    """The command line of the run's recorder: ``bag record`` of the suite's topics into ``bag``."""
-    command = resolve_command(NodeLaunch(RECORDER_NAME, "rover_nodes", "bag", "rover_nodes.bag_node"))
+def bag_command(name: str, *args: str) -> list[str]:
+    """The command line of the ``bag`` executable (node ``name``) with ``args`` (``record ...``, ``play ...``)."""
+    command = resolve_command(NodeLaunch(name, "rover_nodes", "bag", "rover_nodes.bag_node"))
     at = command.index("--ros-args")
-    return command[:at] + ["record", "-o", str(bag), "--storage-preset-profile", "zstd_fast", "--progress-period",
-                           "10"] + command[at:]
+    return command[:at] + list(args) + command[at:]
+
+
+def recorder_command(bag: Path, options: StackOptions, exclude: str = "") -> list[str]:
+    """The run's recorder: ``bag record`` of the suite's topics (less ``exclude``, a regular expression) into
+    ``bag``, the options in its custom data."""
+    custom = [f"{k}={v}" for k, v in asdict(options).items()]
+    return bag_command(RECORDER_NAME, "record", "-o", str(bag), "--storage-preset-profile", "zstd_fast",
+                       "--progress-period", "10", "--exclude-regex", exclude, "--custom-data", *custom)
 
 
 def default_bag(options: StackOptions) -> Path:
@@ -363,11 +370,14 @@ class _Monitor:
         self._set_parameters.call_async(SetParameters.Request(
             parameters=[Parameter("controller", value=name).to_parameter_msg()]))
 
-    def recorder_ready(self) -> bool:
-        """The recorder subscribes to every interface topic that has a publisher, the simulator's among them."""
+    def recorder_ready(self, exclude: str = "") -> bool:
+        """The recorder subscribes to every interface topic (but ``exclude``) that has a publisher, the
+        simulator's among them."""
+        import re
+
         from rover_msgs_py.interface import JOINT_STATES_TOPIC, TOPICS
 
-        published = [t for t in TOPICS if self.node.count_publishers(t)]
+        published = [t for t in TOPICS if self.node.count_publishers(t) and not (exclude and re.search(exclude, t))]
         return JOINT_STATES_TOPIC in published and all(
             any(info.node_name == RECORDER_NAME for info in self.node.get_subscriptions_info_by_topic(t))
             for t in published)
@@ -423,7 +433,7 @@ def _tail(path: Path, lines: int = 15) -> str:
 
 
 def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float = 5.0,
-              wall_timeout_s: float | None = None, echo=print, bag: Path | None = None,
+              wall_timeout_s: float | None = None, echo=print, bag: Path | None = None, bag_exclude: str = "",
               switches: Sequence[tuple[float, str]] = ()) -> RunSummary:
     """Start the nodes, run the scenario to its end and return the summary (the nodes are stopped on return).
 
@@ -441,6 +451,8 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
         Where progress and the summary go.
     bag : Path, optional
         Record the run into this new bag folder (``bag record``, started before the nodes, stopped with them).
+    bag_exclude : str
+        Topics not to record (a regular expression; "" records every topic of the suite).
     switches : sequence of (float, str)
         ``(simulated time s, controller)``: switch the traction controller then.
 
@@ -480,8 +492,8 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
         if bag is not None:
             logs[RECORDER_NAME] = run_dir / f"{RECORDER_NAME}.log"
             with open(logs[RECORDER_NAME], "w") as log:
-                processes[RECORDER_NAME] = subprocess.Popen(recorder_command(bag), stdout=log,
-                                                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+                processes[RECORDER_NAME] = subprocess.Popen(recorder_command(bag, options, bag_exclude), stdout=log,
+                                                        stderr=subprocess.STDOUT, env=env, start_new_session=True)
             echo(f"stack: recording the run into {bag}")
         for node in nodes:
             logs[node.name] = run_dir / f"{node.name}.log"
@@ -499,9 +511,10 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
         if bag is not None:
             deadline = time.monotonic() + _RECORDER_READY_TIMEOUT_S
             recorder = processes[RECORDER_NAME]
-            while not monitor.recorder_ready() and time.monotonic() < deadline and recorder.poll() is None:
+            while (not monitor.recorder_ready(bag_exclude) and time.monotonic() < deadline
+                   and recorder.poll() is None):
                 monitor.spin_once(0.1)
-            if not monitor.recorder_ready():
+            if not monitor.recorder_ready(bag_exclude):
                 echo(f"stack: the recorder did not subscribe to every topic in {_RECORDER_READY_TIMEOUT_S:.0f} s; "
                      "starting anyway")
             if not monitor.resume_sim(_STOP_TIMEOUT_S):
@@ -573,6 +586,76 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     return summary
 
 
+#: What a replay plays of a recorded run: the map, the clock and the simulator's sensors (not the estimates).
+REPLAY_INPUTS = ("/terrain", "/clock", "/joint_states", "/imu", "/odom")
+#: Estimate rates in a replay, Hz: every odometry message, and the force estimator's largest rate.
+_REPLAY_RATES_HZ = {"posture_estimator": 1000.0, "force_estimator": 100.0}
+
+
+def replay_run(recorded: Path, *, run_dir: Path, output: Path, rate: float = 1.0, echo=print,
+               timeout_s: float = 60.0):
+    """Play a recorded run into new posture and force estimators (no simulator, no controller); compare.
+
+    The estimators get the run's parameters (the options the stack stored in the bag's custom data) and estimate
+    as often as they can, so that they estimate at the stamps recorded; ``bag play`` plays :data:`REPLAY_INPUTS`
+    (with the recorded ``/clock``: the estimators use sim time) and ``bag record`` keeps their estimates in
+    ``output``; ``rate`` is the playback rate (below 1 for a bag of a lockstep run, whose messages came faster
+    than the estimators estimate).  Returns :class:`rover_msgs_py.bag_report.EstimateComparison`, or None if a
+    process failed.
+    """
+    import rclpy
+
+    from rover_msgs_py.bag_metadata import read_metadata
+    from rover_msgs_py.bag_report import compare_estimates
+    from rover_msgs_py.interface import POSTURE_TOPIC, TOPICS, WHEEL_CONTACT_TOPICS
+    from rover_msgs_py.node_runtime import default_discovery_range
+
+    meta = read_metadata(recorded)
+    fields = {k: v for k, v in meta.custom_data.items() if k in ("scenario", "geometry", "contact_model")}
+    options = StackOptions(**fields)
+    estimators = [replace(n, parameters={**n.parameters, "rate_hz": _REPLAY_RATES_HZ[n.name]})
+                  for n in stack_nodes(options, run_dir / "terrain.npz") if n.name in _REPLAY_RATES_HZ]
+    outputs = [POSTURE_TOPIC, *WHEEL_CONTACT_TOPICS]
+    commands = {RECORDER_NAME: bag_command(RECORDER_NAME, "record", "-o", str(output), "--progress-period", "0",
+                                           "--topics", *[t for t in TOPICS if t not in REPLAY_INPUTS])}
+    commands |= {n.name: resolve_command(n) for n in estimators}
+    run_dir.mkdir(parents=True, exist_ok=True)
+    default_discovery_range()
+    processes: dict[str, subprocess.Popen] = {}
+
+    def start(name, command):
+        with open(run_dir / f"{name}.log", "w") as log:
+            log.write("$ " + " ".join(command) + "\n")
+            log.flush()
+            processes[name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    rclpy.init()
+    node = rclpy.create_node("stack_replay")
+    try:
+        for name, command in commands.items():
+            start(name, command)
+        echo(f"stack: replaying {recorded} into {', '.join(n.name for n in estimators)} ({options.scenario}, "
+             f"{options.contact_model}); their estimates go to {output}")
+        deadline = time.monotonic() + 30.0                  # the recorder subscribed to every estimate topic
+        while time.monotonic() < deadline and not all(
+                any(i.node_name == RECORDER_NAME for i in node.get_subscriptions_info_by_topic(t)) for t in outputs):
+            rclpy.spin_once(node, timeout_sec=0.1)
+        start("player", bag_command("bag_player", "play", str(recorded), "--topics", *REPLAY_INPUTS, "--delay",
+                                    "1.0", "--rate", repr(rate)))
+        processes["player"].wait(timeout=meta.duration_ns * 1e-9 / rate + timeout_s)
+    except subprocess.TimeoutExpired:
+        echo("stack: the replay did not end in time")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        _stop(processes)
+    failed = [name for name, p in processes.items() if p.returncode not in (0, -signal.SIGINT)]
+    if failed:
+        echo(f"stack: {', '.join(failed)} failed; see the logs in {run_dir}")
+        return None
+    return compare_estimates(recorded, output)
+
+
 def _parser() -> argparse.ArgumentParser:
     from rover_traction.tasks import TASK_NAMES
 
@@ -601,8 +684,13 @@ def _parser() -> argparse.ArgumentParser:
                            help="record the run into this new bag folder (default: $ROVER_BAG_DIR, else bags/, "
                                 "run_<date>-<time>_<scenario>_<controller>)")
     recording.add_argument("--no-bag", action="store_true", help="do not record the run")
+    p.add_argument("--bag-exclude", default="", metavar="REGEX", help="topics not to record (a regular expression)")
     p.add_argument("--switch-controller", action="append", default=[], metavar="T:NAME",
                    help="switch the traction controller to NAME at simulated time T s (repeatable)")
+    p.add_argument("--replay", type=Path, default=None, metavar="BAG",
+                   help="instead of a run: play a recorded run into new posture and force estimators (simulator "
+                        "and controller off), record their estimates (--bag) and compare them with the recorded; "
+                        "--real-time-factor is then the playback rate")
     return p
 
 
@@ -631,12 +719,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"stack: {error}", file=sys.stderr)
         return 2
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="rover_stack_"))
+    if args.replay is not None:
+        from rover_msgs_py.errors import BagError
+        output = args.bag or Path(os.environ.get("ROVER_BAG_DIR", "bags")) / (
+            f"run_{time.strftime('%Y_%m_%d-%H_%M_%S')}_replay_{args.replay.name}")
+        try:
+            comparison = replay_run(args.replay, run_dir=run_dir, output=output, rate=args.real_time_factor,
+                                    echo=lambda text: print(text, flush=True))
+        except BagError as error:
+            print(f"stack: {error}", file=sys.stderr)
+            return 1
+        if comparison is not None:
+            print(comparison.text(), flush=True)
+        return 0 if comparison is not None else 1
     bag = None if args.no_bag else (args.bag or default_bag(options))
     if bag is not None and (bag.exists() or bag.is_symlink()):
         print(f"stack: {bag} exists already; not overwriting it (choose another --bag, or --no-bag)", file=sys.stderr)
         return 2
     summary = run_stack(options, run_dir=run_dir, progress_period_s=args.progress_period_s,
-                        echo=lambda text: print(text, flush=True), bag=bag, switches=switches)
+                        echo=lambda text: print(text, flush=True), bag=bag, bag_exclude=args.bag_exclude,
+                        switches=switches)
     print(summary.text(), flush=True)
     print(f"stack: summary written to {run_dir / 'summary.json'}", flush=True)
     if summary.outcome == "INTERRUPTED":
