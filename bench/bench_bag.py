@@ -9,9 +9,11 @@ CPU and the bytes per message with and without compression; the player's schedul
 
 1. Recording, once without compression and once with zstd chunks (``--storage-preset-profile zstd_fast``): a
    publisher process sends ``/joint_states`` messages as the simulator builds them (ten joints, the interface's
-   QoS: reliable, keep last 10), their bytes numbered, at ``--rate-hz`` on an absolute schedule for
-   ``--record-s`` seconds, to ``bag record /joint_states`` (``python -m rover_nodes.bag_node``).  Reported:
-   messages sent and recorded, lost and out of order (from the numbers), the rate the publisher reached, the
+   QoS: reliable, keep last 10; and keep last 500, see ``--depths``), their bytes numbered, at ``--rate-hz`` on
+   an absolute schedule for ``--record-s`` seconds, to ``bag record /joint_states`` (``python -m
+   rover_nodes.bag_node``).  A reliable publisher keeping the last 10 messages gives a subscriber 2 ms at
+   5 kHz to take each message before it is overwritten (the 100 ms it gives at the simulator's 100 Hz take 500).
+   Reported: messages sent and recorded, lost and out of order (from the numbers), the rate the publisher reached, the
    recorder's CPU (user + system, from ``wait4``, less what its start-up took) per second of publishing and per
    message, and the bag's bytes per message.
 2. Playing ``--play-bag`` (default the sample run ``bags/slope18_verge_fuzzy``, every topic) at rates 1 and 10: a
@@ -27,6 +29,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -47,11 +50,13 @@ PUBLISHER = textwrap.dedent('''
     from rover_msgs_py import conversions as conv
     from rover_msgs_py.interface import JOINT_STATES_TOPIC, TOPICS
 
-    rate_hz, duration_s = float(sys.argv[1]), float(sys.argv[2])
+    rate_hz, duration_s, depth = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
     rclpy.init()
     node = rclpy.create_node("bench_bag_publisher")
     spec = TOPICS[JOINT_STATES_TOPIC]
-    pub = node.create_publisher(spec.msg_type, JOINT_STATES_TOPIC, spec.qos)
+    qos = spec.qos
+    qos.depth = depth
+    pub = node.create_publisher(spec.msg_type, JOINT_STATES_TOPIC, qos)
     deadline = time.monotonic() + 30.0
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -90,8 +95,8 @@ LISTENER = textwrap.dedent('''
     node.create_subscription(TOPICS[JOINT_STATES_TOPIC].msg_type, JOINT_STATES_TOPIC,
                              lambda data: arrivals.append((time.monotonic(), data)), QoSProfile(depth=5000), raw=True)
     print("ready", flush=True)
-    last = time.monotonic()
-    while time.monotonic() - (arrivals[-1][0] if arrivals else last) < quiet_s:
+    give_up = time.monotonic() + 120.0           # for the first message; then quiet_s after the last
+    while (time.monotonic() - arrivals[-1][0] < quiet_s) if arrivals else (time.monotonic() < give_up):
         rclpy.spin_once(node, timeout_sec=0.05)
     from rclpy.serialization import deserialize_message
     msg_type = TOPICS[JOINT_STATES_TOPIC].msg_type
@@ -132,16 +137,16 @@ def _wait_cpu_s(process: subprocess.Popen, timeout_s: float) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def bench_record(folder: Path, rate_hz: float, duration_s: float, preset: str) -> dict:
+def bench_record(folder: Path, rate_hz: float, duration_s: float, preset: str, depth: int) -> dict:
     from rover_msgs_py.bag_reader import open_bag
     from rover_msgs_py.bag_types import MessageDecoder
 
-    bag = folder / f"record_{preset}"
+    bag = folder / f"record_{preset}_{depth}"
     env = _env()
     recorder = subprocess.Popen([sys.executable, "-m", "rover_nodes.bag_node", "record", "/joint_states", "-o",
                                  str(bag), "--storage-preset-profile", preset, "--progress-period", "0"],
                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(rate_hz), str(duration_s)], env=env,
+    publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(rate_hz), str(duration_s), str(depth)], env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     started = publisher.stdout.readline().strip() == "start"
     cpu_before_s = _proc_cpu_s(recorder.pid)         # the recorder's start-up, left out of the figures
@@ -159,7 +164,8 @@ def bench_record(folder: Path, rate_hz: float, duration_s: float, preset: str) -
         numbers = [int(decoder.decode("sensor_msgs/msg/JointState", m.data).position[0]) for m in opened.messages()]
         size = opened.size_bytes
     numbers_array = np.array(numbers)
-    return {"preset": preset, "sent": sent, "recorded": len(numbers), "lost": sent - len(set(numbers)),
+    return {"preset": preset, "publisher_depth": depth, "sent": sent, "recorded": len(numbers),
+            "lost": sent - len(set(numbers)),
             "out_of_order": int(np.sum(np.diff(numbers_array) < 0)) if len(numbers) > 1 else 0,
             "publisher_rate_hz": sent / elapsed, "recorder_cpu_s": cpu_s,
             "recorder_cpu_percent": 100.0 * cpu_s / elapsed, "cpu_us_per_message": 1e6 * cpu_s / max(1, sent),
@@ -208,6 +214,8 @@ def main(argv=None) -> int:
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--record-s", type=float, default=60.0, help="seconds of each recording")
     p.add_argument("--rate-hz", type=float, default=5000.0, help="/joint_states messages a second")
+    p.add_argument("--depths", type=int, nargs="+", default=[10, 500],
+                   help="history depths of the publisher (10: the interface's QoS of /joint_states)")
     p.add_argument("--play-bag", type=Path, default=REPO / "bags" / "slope18_verge_fuzzy", help="bag to play")
     p.add_argument("--rates", type=float, nargs="+", default=[1.0, 10.0], help="playback rates")
     p.add_argument("--json", type=Path, default=None, help="also write the figures as JSON here")
@@ -216,14 +224,16 @@ def main(argv=None) -> int:
     results = {"record": [], "play": []}
     with tempfile.TemporaryDirectory(prefix="bench_bag_") as tmp:
         folder = Path(tmp)
-        for preset in ("none", "zstd_fast"):
-            r = bench_record(folder, args.rate_hz, args.record_s, preset)
-            results["record"].append(r)
-            print(f"record {args.rate_hz:.0f} msg/s for {args.record_s:.0f} s, chunks {preset:9s}: sent {r['sent']}, "
-                  f"recorded {r['recorded']}, lost {r['lost']}, out of order {r['out_of_order']} (publisher "
-                  f"{r['publisher_rate_hz']:.0f} msg/s); recorder CPU {r['recorder_cpu_percent']:.0f} % of a core, "
-                  f"{r['cpu_us_per_message']:.1f} us/message; {r['bytes_per_message']:.1f} bytes/message "
-                  f"({r['bag_bytes'] / 2**20:.1f} MiB)", flush=True)
+        for depth in args.depths:
+            for preset in ("none", "zstd_fast"):
+                r = bench_record(folder, args.rate_hz, args.record_s, preset, depth)
+                results["record"].append(r)
+                shutil.rmtree(folder / f"record_{preset}_{depth}")
+                print(f"record {args.rate_hz:.0f} msg/s for {args.record_s:.0f} s, publisher keep last {depth}, "
+                      f"chunks {preset}: sent {r['sent']}, recorded {r['recorded']}, lost {r['lost']}, out of order "
+                      f"{r['out_of_order']} (publisher {r['publisher_rate_hz']:.0f} msg/s); recorder CPU "
+                      f"{r['recorder_cpu_percent']:.0f} % of a core, {r['cpu_us_per_message']:.1f} us/message; "
+                      f"{r['bytes_per_message']:.1f} bytes/message ({r['bag_bytes'] / 2**20:.1f} MiB)", flush=True)
         for rate in args.rates:
             r = bench_play(folder, args.play_bag, rate)
             results["play"].append(r)

@@ -20,6 +20,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from queue import Full, Queue
 from typing import Callable, Sequence
 
 import rclpy
@@ -58,10 +59,10 @@ DEFAULT_RECORD_TOPICS = (*TOPICS, "/parameter_events")
 _SUBSCRIPTION_DEPTH = 1000
 _FLUSH_PERIOD_S = 0.1
 _ACK_TIMEOUT_S = 2.0
-
-
-class _Error(Exception):
-    """A command-line value that cannot be used (reported like a BagError)."""
+# Messages the player reads ahead of the schedule (rosbag2's --read-ahead-queue-size default).
+_READ_AHEAD = 1000
+# The player's threads take turns at the interpreter lock every millisecond (Python's default: 5 ms).
+_SWITCH_INTERVAL_S = 0.001
 
 
 def message_class(type_name: str):
@@ -125,7 +126,7 @@ class TopicFilter:
             try:
                 re.compile(getattr(self, name))
             except re.error as error:
-                raise _Error(f"--{name.replace('_', '-')} {getattr(self, name)!r} is not a regular expression: "
+                raise BagError(f"--{name.replace('_', '-')} {getattr(self, name)!r} is not a regular expression: "
                              f"{error}") from None
 
     def selects(self, topic: str) -> bool:
@@ -369,6 +370,7 @@ class BagPlayer(Node):
         except BaseException:
             self.bag.close()
             raise
+        sys.setswitchinterval(_SWITCH_INTERVAL_S)
         self._thread = threading.Thread(target=self._run, name="bag play", daemon=True)
         self._thread.start()
 
@@ -476,14 +478,45 @@ class BagPlayer(Node):
                 self._cond.wait(min(due - now, 0.5))
         return False
 
+    def _read_ahead(self, queue: Queue, stop: threading.Event) -> None:
+        """Put the messages to play into ``queue`` (then None), reading ahead of the schedule."""
+        try:
+            for message in self.bag.messages(self._topics, start_ns=self._first_ns, end_ns=self._end_ns):
+                while not stop.is_set():
+                    try:
+                        queue.put(message, timeout=0.2)
+                        break
+                    except Full:
+                        continue
+                if stop.is_set():
+                    return
+        except Exception as error:  # noqa: BLE001 - handed to the playback thread, which reports it
+            queue.put(error)
+            return
+        queue.put(None)
+
     def _play_once(self) -> bool:
-        for message in self.bag.messages(self._topics, start_ns=self._first_ns, end_ns=self._end_ns):
-            if not self._wait_until_due(message.log_time_ns):
-                return False
-            self._topic_publishers[message.topic].publish(message.data)
-            self.published += 1
-            self._stepped.set()
-        return True
+        # A reader thread parses the files ahead (a whole MCAP chunk at a time, milliseconds of work), so that
+        # the playback thread only waits and publishes.
+        queue: Queue = Queue(maxsize=_READ_AHEAD)
+        stop = threading.Event()
+        reader = threading.Thread(target=self._read_ahead, args=(queue, stop), name="bag read", daemon=True)
+        reader.start()
+        try:
+            while True:
+                message = queue.get()
+                if message is None:
+                    return True
+                if isinstance(message, Exception):
+                    raise message
+                if not self._wait_until_due(message.log_time_ns):
+                    return False
+                self._topic_publishers[message.topic].publish(message.data)
+                self.published += 1
+                self._stepped.set()
+        finally:
+            stop.set()
+            reader.join(timeout=5.0)
 
     def _run(self) -> None:
         try:
@@ -615,7 +648,7 @@ def _record_options(args) -> RecordOptions:
     for item in args.custom_data:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise _Error(f"--custom-data {item!r} is not KEY=VALUE")
+            raise BagError(f"--custom-data {item!r} is not KEY=VALUE")
         custom[key] = value
     writer = WriterOptions(max_bag_size_bytes=args.max_bag_size, max_bag_duration_s=args.max_bag_duration,
                            storage_preset_profile=args.storage_preset_profile,
@@ -634,7 +667,7 @@ def _play_options(args) -> PlayOptions:
     for item in args.remap:
         source, sep, target = item.partition(":=")
         if not sep or not source or not target:
-            raise _Error(f"--remap {item!r} is not FROM:=TO")
+            raise BagError(f"--remap {item!r} is not FROM:=TO")
         remap[source] = target
     topics = TopicFilter(topics=tuple(args.topics), regex=args.regex, exclude_regex=args.exclude_regex,
                          exclude_topics=tuple(args.exclude_topics))
@@ -651,9 +684,7 @@ def _offline(args) -> int:
     elif args.command == "recover":
         print(recover_bag(args.bag, args.output).text())
     else:
-        from rover_msgs_py.bag_report import write_report
-        if len(args.bags) > 2:
-            raise _Error(f"report takes one bag, or two to compare; got {len(args.bags)}")
+        from rover_msgs_py.bag_report import write_report    # matplotlib: imported only for a report
         print(write_report(args.bags, args.output).text())
     return 0
 
@@ -669,7 +700,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         options = _record_options(args) if args.command == "record" else _play_options(args)
     except BrokenPipeError:          # the reader of stdout left (| head)
         return 0
-    except (BagError, _Error) as error:
+    except BagError as error:
         print(f"{program}: {error}", file=sys.stderr)
         return 1
     nodes: list[Node] = []
@@ -678,7 +709,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         nodes.append(BagRecorder(options) if args.command == "record" else BagPlayer(options))
         return nodes[-1]
 
-    status = run_node(factory, program, args=["bag", *argv], startup_errors=(BagError, _Error, ParameterException))
+    status = run_node(factory, program, args=["bag", *argv], startup_errors=(BagError, ParameterException))
     error = getattr(nodes[0], "error", None) if nodes else None
     if error is not None:
         print(f"{program}: {error}", file=sys.stderr)

@@ -526,3 +526,22 @@ def test_playback_keeps_recorded_intervals_over_a_60_s_bag(ros, graph, run_bag, 
     assert abs(span - expected_span) / expected_span < 0.005, (span, expected_span)
     print(f"rate {rate:g}: {len(received)} messages over {span:.3f} s (expected {expected_span:.3f} s); interval "
           f"error median {np.median(error) * 1e3:.3f} ms, 99th percentile {np.percentile(error, 99) * 1e3:.3f} ms")
+
+
+def test_topic_filter_follows_ros2_bag_rules():
+    from rover_msgs_py.errors import BagError
+    from rover_nodes.bag_node import DEFAULT_RECORD_TOPICS, TopicFilter
+
+    default = TopicFilter(default=DEFAULT_RECORD_TOPICS)
+    assert default.selects("/joint_states") and default.selects("/parameter_events")
+    assert not default.selects("/rosout") and not default.selects("/other")
+    everything = TopicFilter(all_topics=True, exclude_regex="^/rover/", default=DEFAULT_RECORD_TOPICS)
+    assert everything.selects("/other") and not everything.selects("/rover/markers")
+    assert not everything.selects("/_hidden/topic")
+    assert TopicFilter(all_topics=True, include_hidden=True).selects("/_hidden/topic")
+    listed = TopicFilter(topics=("/a",), regex="^/wheel_", exclude_topics=("/wheel_slip",))
+    assert listed.selects("/a") and listed.selects("/wheel_contacts/x")
+    assert not listed.selects("/wheel_slip") and not listed.selects("/b")
+    assert TopicFilter().selects("/anything")                    # the player's default: every topic
+    with pytest.raises(BagError, match="not a regular expression"):
+        TopicFilter(regex="(")
