@@ -29,8 +29,10 @@ from typing import Sequence
 
 import numpy as np
 
+from rover_model.attitude import yaw_roll_pitch_rad
 from rover_msgs_py.bag_reader import open_bag
 from rover_msgs_py.bag_types import MessageDecoder
+from rover_msgs_py.conversions import seconds_from_stamp
 from rover_msgs_py.errors import BagError
 from rover_msgs_py.interface import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GROUND_TRUTH_POSE_TOPIC, JOINT_STATES_TOPIC,
                                      ODOM_TOPIC, POSTURE_TOPIC, TORQUE_WARN_RATIO, WHEEL_CONTACT_TOPICS,
@@ -125,10 +127,6 @@ class Run:
     duration_s: float = 0.0
 
 
-def _stamp(header) -> float:
-    return header.stamp.sec + 1e-9 * header.stamp.nanosec
-
-
 def _status_values(status) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
@@ -138,10 +136,6 @@ def _number(text: str) -> float:
         return float(text)
     except (TypeError, ValueError):
         return math.nan
-
-
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 def _series(rows: list[tuple[float, object]], per_wheel: bool) -> Series:
@@ -185,10 +179,11 @@ def load_run(path: str | os.PathLike[str]) -> Run:
     clock = decoded(CLOCK_TOPIC)
     if clock:
         clock_log = np.array([s for s, _ in clock], dtype=float)
-        clock_sim = np.array([m.clock.sec + 1e-9 * m.clock.nanosec for _, m in clock])
+        clock_sim = np.array([seconds_from_stamp(m.clock) for _, m in clock])
 
         def sim_time(log_ns: int, header=None) -> float:
-            return _stamp(header) if header is not None else float(np.interp(log_ns, clock_log, clock_sim))
+            return seconds_from_stamp(header.stamp) if header is not None else float(np.interp(log_ns, clock_log,
+                                                                                               clock_sim))
     else:
         def sim_time(log_ns: int, header=None) -> float:
             return (log_ns - start_ns) * 1e-9
@@ -227,7 +222,8 @@ def load_run(path: str | os.PathLike[str]) -> Run:
     poses = decoded(GROUND_TRUTH_POSE_TOPIC) or [(s, m.pose) for s, m in decoded(ODOM_TOPIC)]
     if poses:
         first = poses[0][1].pose if hasattr(poses[0][1], "pose") else poses[0][1]
-        heading = _yaw(first.orientation)
+        q = first.orientation
+        heading = float(yaw_roll_pitch_rad([q.x, q.y, q.z, q.w])[0])
         rows = []
         for stamp, msg in poses:
             pose = msg.pose if hasattr(msg, "pose") else msg
@@ -273,7 +269,7 @@ def _parameter_switches(events, status_switches):
             continue
         for parameter in list(event.new_parameters) + list(event.changed_parameters):
             if parameter.name == "controller":
-                changes.append((event.stamp.sec + 1e-9 * event.stamp.nanosec, parameter.value.string_value))
+                changes.append((seconds_from_stamp(event.stamp), parameter.value.string_value))
     if not changes:
         return status_switches
     first = status_switches[:1] if status_switches and status_switches[0][0] < changes[0][0] else []

@@ -5,9 +5,10 @@ the ``.msg`` text with its dependencies), one channel per topic (message encodin
 ``offered_qos_profiles`` as YAML text and ``topic_type_hash``), messages in chunks with message indexes (which
 rosbag2 needs to play in time order), and a summary.  :class:`McapFileWriter` writes that layout, with the
 records of the ``mcap`` package, and closes a chunk when it reaches its size *or its age*: a closed chunk is
-written to the operating system at once, so a recorder killed with SIGKILL loses at most the open chunk (about
-``chunk_interval_s`` of data).  Schemas and channels go straight to the file, ahead of the chunks that use
-them.  :func:`iter_mcap_messages` reads a complete file in log-time order through its index;
+handed to the operating system at once, so a recorder killed with SIGKILL loses at most the open chunk (about
+``chunk_interval_s`` of data).  The file writes are made by a thread of the writer's own, so a write that the
+operating system holds up (dirty pages written back) does not hold up the thread that takes the messages.
+Schemas and channels go to the file ahead of the chunks that use them.  :func:`iter_mcap_messages` reads a complete file in log-time order through its index;
 :func:`salvage_mcap` reads a file whose writer died (no summary, a torn last chunk) from the front, and keeps
 what is whole.  :func:`iter_sqlite3_messages` reads the ``.db3`` files of rosbag2's older default plugin.
 """
@@ -17,10 +18,12 @@ from __future__ import annotations
 import os
 import sqlite3
 import struct
+import threading
 import time
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from queue import Queue
 from typing import Callable, Iterable, Iterator, Sequence
 
 import zstandard
@@ -61,7 +64,8 @@ def _record(record) -> bytes:
 class McapFileWriter:
     """Write one rosbag2 MCAP file.
 
-    Not thread-safe: one thread calls every method (the recorder's executor thread).
+    Not thread-safe: one thread calls every method (the recorder's executor thread); the bytes go to the file
+    through a queue to a writing thread of its own, in order.
 
     Parameters
     ----------
@@ -116,9 +120,44 @@ class McapFileWriter:
         self._start_ns: int | None = None
         self._end_ns = 0
         self._reset_chunk()
-        self._file.write(_MAGIC + _record(Header(profile=MCAP_PROFILE, library=_LIBRARY)))
-        self._file.flush()
+        self._offset = 0                       # bytes handed to the writing thread so far: the file's length to be
+        self._io_error: OSError | None = None
+        self._pending: Queue = Queue()
+        self._io = threading.Thread(target=self._write_loop, name=f"mcap {self.path.name}", daemon=True)
+        self._io.start()
         self._closed = False
+        self._emit(_MAGIC + _record(Header(profile=MCAP_PROFILE, library=_LIBRARY)))
+
+    # ------------------------------------------------------------------------------------------------ file io
+    def _write_loop(self) -> None:
+        while True:
+            data = self._pending.get()
+            try:
+                if data is None:
+                    return
+                if self._io_error is None:
+                    try:
+                        self._file.write(data)
+                        self._file.flush()
+                    except OSError as error:
+                        self._io_error = error
+            finally:
+                self._pending.task_done()
+
+    def _emit(self, data: bytes) -> None:
+        if self._io_error is not None:
+            raise BagError(f"cannot write {self.path}: {self._io_error.strerror or self._io_error}")
+        self._pending.put(data)
+        self._offset += len(data)
+
+    def sync(self) -> None:
+        """Wait until every byte handed over so far is in the file (written to the operating system)."""
+        self._pending.join()
+
+    def _finish_io(self) -> None:
+        self._pending.put(None)
+        self._io.join()
+        self._file.close()
 
     # ------------------------------------------------------------------------------------------------ state
     @property
@@ -128,8 +167,8 @@ class McapFileWriter:
 
     @property
     def size_bytes(self) -> int:
-        """Bytes in the file so far plus the open chunk's (uncompressed) records."""
-        return self._file.tell() + len(self._chunk)
+        """Bytes of the file so far plus the open chunk's (uncompressed) records."""
+        return self._offset + len(self._chunk)
 
     @property
     def start_time_ns(self) -> int | None:
@@ -163,8 +202,7 @@ class McapFileWriter:
                 return schema.id
         schema = Schema(id=len(self._schemas) + 1, name=name, encoding=encoding, data=text.encode("utf-8"))
         self._schemas.append(schema)
-        self._file.write(_record(schema))
-        self._file.flush()
+        self._emit(_record(schema))
         return schema.id
 
     def add_channel(self, topic: str, schema_id: int, *, qos_text: str = "", type_hash: str = "",
@@ -180,8 +218,7 @@ class McapFileWriter:
                           schema_id=schema_id)
         self._channels.append(channel)
         self._counts[channel.id] = 0
-        self._file.write(_record(channel))
-        self._file.flush()
+        self._emit(_record(channel))
         return channel.id
 
     def write(self, channel_id: int, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
@@ -216,23 +253,22 @@ class McapFileWriter:
             return
         raw = bytes(self._chunk)
         data = self._compress(raw)
-        start = self._file.tell()
+        start = self._offset
         head = struct.pack("<QQQI", self._chunk_start_ns, self._chunk_end_ns, len(raw), zlib.crc32(raw))
         compression = self._compression.encode()
         body = head + struct.pack("<I", len(compression)) + compression + struct.pack("<Q", len(data))
-        self._file.write(struct.pack("<BQ", _OPCODE_CHUNK, len(body) + len(data)) + body)
-        self._file.write(data)
-        chunk_length = self._file.tell() - start
+        blob = bytearray(struct.pack("<BQ", _OPCODE_CHUNK, len(body) + len(data)) + body)
+        blob += data
+        chunk_length = len(blob)
         offsets = {}
         for channel_id, records in self._chunk_index.items():
-            offsets[channel_id] = self._file.tell()
-            self._file.write(_record(MessageIndex(channel_id=channel_id, records=records)))
-        index_length = self._file.tell() - start - chunk_length
+            offsets[channel_id] = start + len(blob)
+            blob += _record(MessageIndex(channel_id=channel_id, records=records))
+        self._emit(bytes(blob))
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=self._chunk_start_ns, message_end_time=self._chunk_end_ns, chunk_start_offset=start,
-            chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=index_length,
+            chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=len(blob) - chunk_length,
             compression=self._compression, compressed_size=len(data), uncompressed_size=len(raw)))
-        self._file.flush()
         if self._start_ns is None or self._chunk_start_ns < self._start_ns:
             self._start_ns = self._chunk_start_ns
         self._end_ns = max(self._end_ns, self._chunk_end_ns)
@@ -245,12 +281,11 @@ class McapFileWriter:
         self.close_chunk()
         metadata_indexes = []
         if rosbag2_metadata is not None:
-            offset = self._file.tell()
             record = _record(Metadata(name="rosbag2", metadata={"serialized_metadata": rosbag2_metadata}))
-            self._file.write(record)
-            metadata_indexes.append(MetadataIndex(offset=offset, length=len(record), name="rosbag2"))
-        self._file.write(_record(DataEnd(data_section_crc=0)))
-        summary_start = self._file.tell()
+            metadata_indexes.append(MetadataIndex(offset=self._offset, length=len(record), name="rosbag2"))
+            self._emit(record)
+        self._emit(_record(DataEnd(data_section_crc=0)))
+        summary_start = self._offset
         groups = [(_OPCODE_SCHEMA, self._schemas), (_OPCODE_CHANNEL, self._channels),
                   (0x0B, [Statistics(
                       message_count=self.message_count, schema_count=len(self._schemas),
@@ -271,18 +306,18 @@ class McapFileWriter:
         offsets_start = summary_start + len(summary)
         for offset in summary_offsets:
             summary += _record(offset)
-        self._file.write(bytes(summary))
-        self._file.write(_record(Footer(summary_start=summary_start, summary_offset_start=offsets_start,
-                                        summary_crc=0)))
-        self._file.write(_MAGIC)
-        self._file.close()
+        self._emit(bytes(summary) + _record(Footer(summary_start=summary_start, summary_offset_start=offsets_start,
+                                                   summary_crc=0)) + _MAGIC)
         self._closed = True
+        self._finish_io()
+        if self._io_error is not None:
+            raise BagError(f"cannot write {self.path}: {self._io_error.strerror or self._io_error}")
 
     def abort(self) -> None:
         """Close the file as it stands (no summary); what is written stays for :func:`salvage_mcap`."""
         if not self._closed:
-            self._file.close()
             self._closed = True
+            self._finish_io()
 
 
 # ---------------------------------------------------------------------------------------------------- reading

@@ -257,10 +257,10 @@ def recorder_command(bag: Path, options: StackOptions, exclude: str = "") -> lis
                        "--progress-period", "10", "--exclude-regex", exclude, "--custom-data", *custom)
 
 
-def default_bag(options: StackOptions) -> Path:
-    """``$ROVER_BAG_DIR/run_<date>-<time>_<scenario>_<controller>`` (``ROVER_BAG_DIR`` default ``bags``)."""
+def default_bag(label: str) -> Path:
+    """``$ROVER_BAG_DIR/run_<date>-<time>_<label>`` (``ROVER_BAG_DIR`` default ``bags``): where a run is recorded."""
     stamp = time.strftime("%Y_%m_%d-%H_%M_%S")
-    return Path(os.environ.get("ROVER_BAG_DIR", "bags")) / f"run_{stamp}_{options.scenario}_{options.controller}"
+    return Path(os.environ.get("ROVER_BAG_DIR", "bags")) / f"run_{stamp}_{label}"
 
 
 @dataclass(frozen=True)
@@ -351,14 +351,13 @@ class _Monitor:
 
     def follow_clock(self) -> None:
         """Keep ``self.clock_s``, the simulated time of ``/clock`` (for controller switches on time)."""
+        from rover_msgs_py.conversions import seconds_from_stamp
         from rover_msgs_py.interface import CLOCK_TOPIC, TOPICS
 
         spec = TOPICS[CLOCK_TOPIC]
         self.clock_s = 0.0
-        self.node.create_subscription(spec.msg_type, CLOCK_TOPIC, self._on_clock, spec.qos)
-
-    def _on_clock(self, msg) -> None:
-        self.clock_s = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        self.node.create_subscription(spec.msg_type, CLOCK_TOPIC,
+                                      lambda msg: setattr(self, "clock_s", seconds_from_stamp(msg.clock)), spec.qos)
 
     def set_controller(self, name: str) -> None:
         """Ask the traction controller to switch to ``name`` (``ros2 param set``; the reply is not awaited)."""
@@ -407,6 +406,15 @@ def _number(text: Any) -> float | None:
     except (TypeError, ValueError):
         return None
     return value if math.isfinite(value) else None
+
+
+def _launch(command: Sequence[str], log_path: Path, env: Mapping[str, str] | None = None) -> subprocess.Popen:
+    """Start ``command`` with its output in ``log_path`` (after a ``$ command`` line), in a session of its own."""
+    with open(log_path, "w") as log:
+        log.write("$ " + " ".join(command) + "\n")
+        log.flush()
+        # Own session: a Ctrl-C in the terminal reaches the stack, which stops the nodes in order.
+        return subprocess.Popen(list(command), stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
 
 def _stop(processes: Mapping[str, subprocess.Popen]) -> None:
@@ -491,19 +499,11 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     try:
         if bag is not None:
             logs[RECORDER_NAME] = run_dir / f"{RECORDER_NAME}.log"
-            with open(logs[RECORDER_NAME], "w") as log:
-                processes[RECORDER_NAME] = subprocess.Popen(recorder_command(bag, options, bag_exclude), stdout=log,
-                                                        stderr=subprocess.STDOUT, env=env, start_new_session=True)
+            processes[RECORDER_NAME] = _launch(recorder_command(bag, options, bag_exclude), logs[RECORDER_NAME], env)
             echo(f"stack: recording the run into {bag}")
         for node in nodes:
             logs[node.name] = run_dir / f"{node.name}.log"
-            command = resolve_command(node)
-            with open(logs[node.name], "w") as log:
-                log.write("$ " + " ".join(command) + "\n")
-                log.flush()
-                # Own session: a Ctrl-C in the terminal reaches the stack, which stops the nodes in order.
-                processes[node.name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                                        start_new_session=True)
+            processes[node.name] = _launch(resolve_command(node), logs[node.name], env)
         echo(f"stack: {len(nodes)} nodes started ({', '.join(n.name for n in nodes)}); logs in {run_dir}")
         echo(f"stack: scenario {options.scenario} ({task.terrain.name}), controller {options.controller}, "
              f"goal {task.goal_distance_m:.2f} m, time limit {time_limit:.0f} s, "
@@ -586,8 +586,6 @@ def run_stack(options: StackOptions, *, run_dir: Path, progress_period_s: float 
     return summary
 
 
-#: What a replay plays of a recorded run: the map, the clock and the simulator's sensors (not the estimates).
-REPLAY_INPUTS = ("/terrain", "/clock", "/joint_states", "/imu", "/odom")
 #: Estimate rates in a replay, Hz: every odometry message, and the force estimator's largest rate.
 _REPLAY_RATES_HZ = {"posture_estimator": 1000.0, "force_estimator": 100.0}
 
@@ -597,19 +595,21 @@ def replay_run(recorded: Path, *, run_dir: Path, output: Path, rate: float = 1.0
     """Play a recorded run into new posture and force estimators (no simulator, no controller); compare.
 
     The estimators get the run's parameters (the options the stack stored in the bag's custom data) and estimate
-    as often as they can, so that they estimate at the stamps recorded; ``bag play`` plays :data:`REPLAY_INPUTS`
-    (with the recorded ``/clock``: the estimators use sim time) and ``bag record`` keeps their estimates in
-    ``output``; ``rate`` is the playback rate (below 1 for a bag of a lockstep run, whose messages came faster
-    than the estimators estimate).  Returns :class:`rover_msgs_py.bag_report.EstimateComparison`, or None if a
-    process failed.
+    as often as they can, so that they estimate at the stamps recorded; ``bag play`` plays the map, the clock and
+    the simulator's sensors (the estimators use sim time: the recorded ``/clock``) and ``bag record`` keeps their
+    estimates in ``output``; ``rate`` is the playback rate (below 1 for a bag of a lockstep run, whose messages
+    came faster than the estimators estimate).  Returns :class:`rover_msgs_py.bag_report.EstimateComparison`, or
+    None if a process failed.
     """
     import rclpy
 
     from rover_msgs_py.bag_metadata import read_metadata
     from rover_msgs_py.bag_report import compare_estimates
-    from rover_msgs_py.interface import POSTURE_TOPIC, TOPICS, WHEEL_CONTACT_TOPICS
+    from rover_msgs_py.interface import (CLOCK_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_TOPIC, POSTURE_TOPIC,
+                                         TERRAIN_TOPIC, TOPICS, WHEEL_CONTACT_TOPICS)
     from rover_msgs_py.node_runtime import default_discovery_range
 
+    inputs = (TERRAIN_TOPIC, CLOCK_TOPIC, JOINT_STATES_TOPIC, IMU_TOPIC, ODOM_TOPIC)
     meta = read_metadata(recorded)
     fields = {k: v for k, v in meta.custom_data.items() if k in ("scenario", "geometry", "contact_model")}
     options = StackOptions(**fields)
@@ -617,17 +617,14 @@ def replay_run(recorded: Path, *, run_dir: Path, output: Path, rate: float = 1.0
                   for n in stack_nodes(options, run_dir / "terrain.npz") if n.name in _REPLAY_RATES_HZ]
     outputs = [POSTURE_TOPIC, *WHEEL_CONTACT_TOPICS]
     commands = {RECORDER_NAME: bag_command(RECORDER_NAME, "record", "-o", str(output), "--progress-period", "0",
-                                           "--topics", *[t for t in TOPICS if t not in REPLAY_INPUTS])}
+                                           "--topics", *[t for t in TOPICS if t not in inputs])}
     commands |= {n.name: resolve_command(n) for n in estimators}
     run_dir.mkdir(parents=True, exist_ok=True)
     default_discovery_range()
     processes: dict[str, subprocess.Popen] = {}
 
     def start(name, command):
-        with open(run_dir / f"{name}.log", "w") as log:
-            log.write("$ " + " ".join(command) + "\n")
-            log.flush()
-            processes[name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        processes[name] = _launch(command, run_dir / f"{name}.log")
 
     rclpy.init()
     node = rclpy.create_node("stack_replay")
@@ -640,8 +637,8 @@ def replay_run(recorded: Path, *, run_dir: Path, output: Path, rate: float = 1.0
         while time.monotonic() < deadline and not all(
                 any(i.node_name == RECORDER_NAME for i in node.get_subscriptions_info_by_topic(t)) for t in outputs):
             rclpy.spin_once(node, timeout_sec=0.1)
-        start("player", bag_command("bag_player", "play", str(recorded), "--topics", *REPLAY_INPUTS, "--delay",
-                                    "1.0", "--rate", repr(rate)))
+        start("player", bag_command("bag_player", "play", str(recorded), "--topics", *inputs, "--delay", "1.0",
+                                    "--rate", repr(rate)))
         processes["player"].wait(timeout=meta.duration_ns * 1e-9 / rate + timeout_s)
     except subprocess.TimeoutExpired:
         echo("stack: the replay did not end in time")
@@ -720,9 +717,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="rover_stack_"))
     if args.replay is not None:
+        label = f"replay_{args.replay.name}"
+    else:
+        label = f"{options.scenario}_{options.controller}"
+    bag = None if args.no_bag else (args.bag or default_bag(label))
+    if bag is not None and (bag.exists() or bag.is_symlink()):
+        print(f"stack: {bag} exists already; not overwriting it (choose another --bag, or --no-bag)", file=sys.stderr)
+        return 2
+    if args.replay is not None:
         from rover_msgs_py.errors import BagError
-        output = args.bag or Path(os.environ.get("ROVER_BAG_DIR", "bags")) / (
-            f"run_{time.strftime('%Y_%m_%d-%H_%M_%S')}_replay_{args.replay.name}")
+        if bag is None:
+            print("stack: --replay records the new estimates; give --bag PATH (or leave the default), not --no-bag",
+                  file=sys.stderr)
+            return 2
+        output = bag
         try:
             comparison = replay_run(args.replay, run_dir=run_dir, output=output, rate=args.real_time_factor,
                                     echo=lambda text: print(text, flush=True))
@@ -732,10 +740,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if comparison is not None:
             print(comparison.text(), flush=True)
         return 0 if comparison is not None else 1
-    bag = None if args.no_bag else (args.bag or default_bag(options))
-    if bag is not None and (bag.exists() or bag.is_symlink()):
-        print(f"stack: {bag} exists already; not overwriting it (choose another --bag, or --no-bag)", file=sys.stderr)
-        return 2
     summary = run_stack(options, run_dir=run_dir, progress_period_s=args.progress_period_s,
                         echo=lambda text: print(text, flush=True), bag=bag, bag_exclude=args.bag_exclude,
                         switches=switches)

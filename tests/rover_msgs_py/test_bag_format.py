@@ -215,11 +215,14 @@ def test_mcap_file_reads_with_the_mcap_package(tmp_path, compression):
 def test_chunk_closes_by_age(tmp_path):
     now = [0.0]
     writer, _ = _write_file(tmp_path / "f.mcap", 1, chunk_interval_s=0.5, clock=lambda: now[0])
+    writer.sync()
     size = (tmp_path / "f.mcap").stat().st_size
     writer.flush_due()
+    writer.sync()
     assert (tmp_path / "f.mcap").stat().st_size == size          # 0 s old: still open
     now[0] = 0.6
     writer.flush_due()
+    writer.sync()                                                # the writing thread has written it
     assert (tmp_path / "f.mcap").stat().st_size > size           # closed and handed to the OS
     writer.abort()
     assert len(salvage_mcap(tmp_path / "f.mcap").messages) == 1
