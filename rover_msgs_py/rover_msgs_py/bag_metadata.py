@@ -12,7 +12,7 @@ any version in rosbag2's key order (the suite writes 9).  The times are integer 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -150,10 +150,6 @@ class BagMetadata:
             if topic.name == name:
                 return topic
         raise BagError(f"the bag has no topic {name}; it has {', '.join(t.name for t in self.topics) or 'none'}")
-
-    def with_version(self, version: int) -> "BagMetadata":
-        """The same metadata, to be written as ``version``."""
-        return replace(self, version=version)
 
 
 # ---------------------------------------------------------------------------------------------------- reading
@@ -315,9 +311,14 @@ def _metadata_tree(meta: BagMetadata) -> dict[str, Any]:
     return {_ROOT: root}
 
 
-def dump_metadata(meta: BagMetadata) -> str:
-    """``metadata.yaml`` text of ``meta`` in its version's layout (rosbag2's key order)."""
-    return yaml.safe_dump(_metadata_tree(meta), sort_keys=False, default_flow_style=False, width=100)
+def dump_metadata(meta: BagMetadata, *, root_key: bool = True) -> str:
+    """``metadata.yaml`` text of ``meta`` in its version's layout (rosbag2's key order).
+
+    Without ``root_key``, the map under ``rosbag2_bagfile_information`` alone: what rosbag2 stores in each MCAP
+    file's ``rosbag2`` metadata record.
+    """
+    tree = _metadata_tree(meta)
+    return yaml.safe_dump(tree if root_key else tree[_ROOT], sort_keys=False, default_flow_style=False, width=100)
 
 
 def read_metadata(folder: str | os.PathLike[str]) -> BagMetadata:

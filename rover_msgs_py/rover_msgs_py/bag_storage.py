@@ -182,11 +182,6 @@ class McapFileWriter:
         """Log time of the latest message (0 before any)."""
         return max(self._end_ns, self._chunk_end_ns) if self._chunk else self._end_ns
 
-    def counts(self) -> dict[str, int]:
-        """Messages written per topic."""
-        topics = {c.id: c.topic for c in self._channels}
-        return {topics[cid]: n for cid, n in self._counts.items()}
-
     def _reset_chunk(self) -> None:
         self._chunk = bytearray()
         self._chunk_index: dict[int, list[tuple[int, int]]] = {}

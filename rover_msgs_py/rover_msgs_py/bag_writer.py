@@ -161,11 +161,6 @@ class BagWriter:
         """Bytes written so far (closed files plus the open one)."""
         return self._closed_bytes + (self._file.size_bytes if self._file is not None else 0)
 
-    @property
-    def file_paths(self) -> tuple[Path, ...]:
-        """Storage files so far, the open one last."""
-        return tuple(self.path / f.path for f in self._files) + ((self._file.path,) if self._file else ())
-
     def topic_names(self) -> tuple[str, ...]:
         """Topics added, in order."""
         return tuple(t.info.name for t in self._topics)
@@ -247,7 +242,7 @@ class BagWriter:
         info = FileInfo(path=file.path.name, starting_time_ns=start or 0,
                         duration_ns=(file.end_time_ns - start) if start is not None else 0,
                         message_count=file.message_count)
-        file.close(dump_metadata(self.metadata(extra=info)).split("\n", 1)[1])
+        file.close(dump_metadata(self.metadata(extra=info), root_key=False))
         path = file.path
         if self.options.compression_mode == "file":
             path = compress_file(path)
