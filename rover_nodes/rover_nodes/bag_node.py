@@ -18,6 +18,7 @@ import re
 import sys
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from queue import Full, Queue
@@ -58,6 +59,8 @@ DEFAULT_RECORD_TOPICS = (*TOPICS, "/parameter_events")
 # The recorder's subscription history: the executor may fall behind a burst; DDS then keeps this many.
 _SUBSCRIPTION_DEPTH = 1000
 _FLUSH_PERIOD_S = 0.1
+# Messages kept for the first /clock when stamping with sim time (the oldest go beyond).
+_EARLY_LIMIT = 10_000
 _ACK_TIMEOUT_S = 2.0
 # Messages the player reads ahead of the schedule (rosbag2's --read-ahead-queue-size default).
 _READ_AHEAD = 1000
@@ -207,7 +210,7 @@ class BagRecorder(Node):
         self._handles: dict[str, int] = {}
         self._refused: set[str] = set()
         self._raw_subscriptions = []
-        self._early: list[tuple[int, bytes]] = []
+        self._early: deque[tuple[int, bytes]] = deque(maxlen=_EARLY_LIMIT)
         self._stamp_clock = self.get_clock()
         self._closed = False
         self._started = time.monotonic()
@@ -260,12 +263,14 @@ class BagRecorder(Node):
             return
         stamp = self._stamp_clock.now().nanoseconds
         if stamp == 0:                       # sim time before the first /clock
+            if len(self._early) == _EARLY_LIMIT:
+                self.get_logger().warning(f"no /clock yet: keeping only the last {_EARLY_LIMIT} messages",
+                                          once=True)
             self._early.append((handle, data))
             return
-        if self._early:
-            early, self._early = self._early, []
-            for h, d in early:
-                self.writer.write(h, stamp, d)
+        while self._early:
+            h, d = self._early.popleft()
+            self.writer.write(h, stamp, d)
         self.writer.write(handle, stamp, data)
 
     def _progress(self) -> None:
