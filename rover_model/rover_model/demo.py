@@ -1,4 +1,4 @@
-"""``posture_demo``: drive the rover straight across a named terrain and report its posture and stability.
+"""``posture_demo``: drive the rover along a named course (:mod:`rover_model.courses`) and report its posture and stability.
 
 For each position along the path the inverse kinematics (thesis 2.4) gives the full 3-D posture and the stability
 margins (3.5.1) are evaluated from the centre of mass of the whole rover. The command prints progress, a table of
@@ -23,47 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from rover_model import terrain as terrain_mod
+from rover_model import validation
+from rover_model.courses import COURSE_NAMES, CourseMap, course, drive_across
 from rover_model.errors import GeometryError, RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import PostureStatus, solve_posture_batch
 from rover_model.stability import stability_margin
-
-TERRAINS = ("step_then_slope", "flat", "slope", "side_slope", "step", "ditch", "mars", "rough")
-
-
-def build_terrain(name: str, geometry: RoverGeometry, *, seed: int = 0):
-    """A named terrain sized for the geometry; returns (terrain, default start (x, y), heading rad, length m)."""
-    h = geometry.wheel_radius_m / 2.0                       # the thesis's h = D / 4
-    width = max(1.0, 4.0 * geometry.track_width_m)
-    y0 = width / 2.0 - geometry.track_width_m / 2.0
-    margin = geometry.wheelbase_m + 4.0 * geometry.wheel_radius_m
-    if name == "step_then_slope":
-        t = terrain_mod.step_then_slope(width_m=width, spacing_m=h)
-    elif name == "flat":
-        t = terrain_mod.flat(3.0, width, spacing_m=h)
-    elif name == "slope":
-        t = terrain_mod.slope(math.radians(18.0), length_m=3.0, width_m=width, spacing_m=h)
-    elif name == "side_slope":
-        t = terrain_mod.slope(math.radians(15.0), azimuth_rad=math.pi / 2, length_m=3.0, width_m=width,
-                              spacing_m=h)
-    elif name == "step":
-        x_step = round(1.0 / h) * h
-        t = terrain_mod.step(geometry.wheel_radius_m * 1.2, x_step_m=x_step, length_m=2.5, width_m=width,
-                             spacing_m=h)
-    elif name == "ditch":
-        t = terrain_mod.ditch(geometry.wheel_radius_m * 4.0 / 3.0, round(2 * geometry.wheel_radius_m / h) * h,
-                              x_center_m=round(1.2 / h) * h, length_m=2.5, width_m=width, spacing_m=h)
-    elif name == "mars":
-        # Northwards from the south edge, across the ditch where its walls are 15 degrees.
-        t = terrain_mod.mars_platform(spacing_m=h)
-        return t, (0.5 + geometry.track_width_m / 2, margin), math.pi / 2, t.y_max_m - 2 * margin
-    elif name == "rough":
-        t = terrain_mod.random_rough(rms_height_m=geometry.wheel_radius_m / 5.0,
-                                     correlation_length_m=4.0 * geometry.wheel_radius_m, seed=seed,
-                                     length_m=3.0, width_m=width, spacing_m=h)
-    else:
-        raise RoverModelError(f"unknown terrain {name!r}; choose one of {', '.join(TERRAINS)}")
-    return t, (t.x_min_m + margin, t.y_min_m + y0), 0.0, t.x_max_m - t.x_min_m - 2 * margin
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -72,8 +37,8 @@ def _parser() -> argparse.ArgumentParser:
         description="Drive a rocker-bogie rover straight across a terrain; print its 3-D posture (thesis 2.4) and "
                     "stability margins (3.5.1) along the way.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--terrain", default="step_then_slope",
-                   help=f"terrain: one of {', '.join(TERRAINS)}, or a terrain file (.npz .npy .csv .yaml)")
+    p.add_argument("--terrain", default=COURSE_NAMES[0],
+                   help=f"a named course ({', '.join(COURSE_NAMES)}) or a terrain file (.npz .npy .csv .yaml)")
     p.add_argument("--terrain-spacing-m", type=float, default=None,
                    help="grid spacing for .npy/.csv terrain files without one, m")
     p.add_argument("--geometry", default="fsrl",
@@ -81,9 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--contact", choices=("exact", "plane"), default="exact",
                    help="wheel-ground contact model: exact facets, or the thesis's single local plane")
     p.add_argument("--start", type=float, nargs=2, metavar=("X_M", "Y_M"), default=None,
-                   help="start position of the right middle wheel, m (default: near the terrain's start)")
-    p.add_argument("--heading-deg", type=float, default=None, help="heading, degrees from +x (default 0)")
-    p.add_argument("--distance-m", type=float, default=None, help="distance to drive, m (default: across the map)")
+                   help="start position of the right middle wheel, m (default: the course's start)")
+    p.add_argument("--heading-deg", type=float, default=None, help="heading, degrees from +x (default: the course's)")
+    p.add_argument("--distance-m", type=float, default=None, help="distance to drive, m (default: the course's path)")
     p.add_argument("--step-m", type=float, default=0.005, help="distance between samples, m")
     p.add_argument("--seed", type=int, default=0, help="seed of the rough terrain")
     p.add_argument("--csv", type=Path, default=None, help="write every sample to this CSV file")
@@ -99,27 +64,25 @@ def _load_geometry(spec: str) -> RoverGeometry:
         raise RoverModelError(f"--geometry: {error}") from None
 
 
+def course_drive(terrain: str, geometry: RoverGeometry, *, seed: int = 0,
+                 terrain_spacing_m: float | None = None) -> CourseMap:
+    """The drive of ``--terrain``: a named course's, or :func:`rover_model.courses.drive_across` a terrain file."""
+    if terrain in COURSE_NAMES:
+        return course(terrain).build(geometry, seed=seed)
+    return drive_across(terrain_mod.from_file(terrain, spacing_m=terrain_spacing_m), geometry)
+
+
 def run(args: argparse.Namespace) -> dict:
     """Run the demo; returns the summary dictionary."""
     geometry = _load_geometry(args.geometry)
-    if args.terrain in TERRAINS:
-        terrain, start, heading, length = build_terrain(args.terrain, geometry, seed=args.seed)
-    else:
-        terrain = terrain_mod.from_file(args.terrain, spacing_m=args.terrain_spacing_m)
-        margin = geometry.wheelbase_m + 4 * geometry.wheel_radius_m
-        start = (terrain.x_min_m + margin, (terrain.y_min_m + terrain.y_max_m - geometry.track_width_m) / 2)
-        heading, length = 0.0, terrain.x_max_m - terrain.x_min_m - 2 * margin
-    if args.start is not None:
-        start = tuple(args.start)
-    if args.heading_deg is not None:
-        heading = math.radians(args.heading_deg)
-    if args.distance_m is not None:
-        length = args.distance_m
-    if not (math.isfinite(args.step_m) and args.step_m > 0):
-        raise RoverModelError(f"--step-m must be a distance > 0 m; got {args.step_m}")
-    if not (math.isfinite(length) and length > 0):
-        raise RoverModelError(f"the distance to drive must be > 0 m; got {length}")
-    s = np.arange(0.0, length + 1e-12, args.step_m)
+    drive = course_drive(args.terrain, geometry, seed=args.seed, terrain_spacing_m=args.terrain_spacing_m)
+    terrain = drive.terrain
+    start = (drive.start_x_m, drive.start_y_m) if args.start is None else tuple(args.start)
+    heading = drive.heading_rad if args.heading_deg is None else math.radians(args.heading_deg)
+    length = drive.path_length_m if args.distance_m is None else args.distance_m
+    step_m = validation.positive(args.step_m, "--step-m", unit="m")
+    length = validation.positive(length, "the distance to drive", unit="m")
+    s = np.arange(0.0, length + 1e-12, step_m)
     x = start[0] + s * math.cos(heading)
     y = start[1] + s * math.sin(heading)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))

@@ -106,6 +106,7 @@ __all__ = [
     "DEFAULT_SPACING_M",
     "LAB_WHEEL_DIAMETER_M",
     "MarsPlatformLayout",
+    "StepThenSlopeLayout",
     "Terrain",
     "ditch",
     "flat",
@@ -957,14 +958,51 @@ def ditch(
     return Terrain(heights, h, grid.origin_m, name=name)
 
 
+@dataclass(frozen=True)
+class StepThenSlopeLayout:
+    """Dimensions of :func:`step_then_slope`; the defaults are the course of thesis figures 4-12 and 5-7.
+
+    Along ``x`` from the map's west edge: a flat approach of ``approach_length_m`` (room for the 0.36 m
+    laboratory rover), a step up of ``step_height_m`` (3 in, section 4.4.2), a landing of ``landing_length_m``
+    (shorter than the rear-to-front wheel base, so the rear wheel can be on the step while the two others are on
+    the slope, as section 5.3.2.2 has it fail), a slope of ``slope_angle_rad`` (20 deg, 4.4.2) rising
+    ``slope_rise_m``, and a top plateau of ``plateau_length_m``.  Metres and radians.
+    """
+
+    step_height_m: float = 3.0 * _INCH_M
+    approach_length_m: float = 0.6
+    landing_length_m: float = 0.15
+    slope_angle_rad: float = math.radians(20.0)
+    slope_rise_m: float = 0.15
+    plateau_length_m: float = 0.5
+
+    @property
+    def slope_foot_m(self) -> float:
+        """Distance of the slope's foot from the map's west edge, metres."""
+        return self.approach_length_m + self.landing_length_m
+
+    @property
+    def crest_m(self) -> float:
+        """Distance of the slope's crest from the map's west edge, metres."""
+        return self.approach_length_m + self.landing_length_m + self.slope_rise_m / math.tan(self.slope_angle_rad)
+
+    @property
+    def length_m(self) -> float:
+        """Length of the course (west edge to the plateau's end, before rounding to the grid), metres."""
+        return self.crest_m + self.plateau_length_m
+
+
+_STEP_THEN_SLOPE = StepThenSlopeLayout()
+
+
 def step_then_slope(
     *,
-    step_height_m: float = 3.0 * _INCH_M,
-    approach_length_m: float = 0.6,
-    landing_length_m: float = 0.15,
-    slope_angle_rad: float = math.radians(20.0),
-    slope_rise_m: float = 0.15,
-    plateau_length_m: float = 0.5,
+    step_height_m: float = _STEP_THEN_SLOPE.step_height_m,
+    approach_length_m: float = _STEP_THEN_SLOPE.approach_length_m,
+    landing_length_m: float = _STEP_THEN_SLOPE.landing_length_m,
+    slope_angle_rad: float = _STEP_THEN_SLOPE.slope_angle_rad,
+    slope_rise_m: float = _STEP_THEN_SLOPE.slope_rise_m,
+    plateau_length_m: float = _STEP_THEN_SLOPE.plateau_length_m,
     width_m: float = DEFAULT_WIDTH_M,
     spacing_m: float = DEFAULT_SPACING_M,
     origin_m: tuple[float, float] = (0.0, 0.0),
@@ -975,7 +1013,8 @@ def step_then_slope(
     words of section 5.3.2.2 ("the rover must climb a step, followed by a
     slope"; it fails "when the front two wheels are on the slope and the rear
     wheel is on the step") with the 3 in step and the 20 deg slope of section
-    4.4.2.  Along ``x``, from the map's west edge ``x0``:
+    4.4.2; the defaults are :class:`StepThenSlopeLayout`'s.  Along ``x``, from
+    the map's west edge ``x0``:
 
     * flat approach at 0 over ``[x0, x0 + approach_length_m]``;
     * a step up of ``step_height_m`` whose edge is the grid line
@@ -996,20 +1035,18 @@ def step_then_slope(
     Parameters
     ----------
     step_height_m : float, optional
-        Rise of the step, metres, >= 0.  Default 0.0762 m (3 in).
+        Rise of the step, metres, >= 0.
     approach_length_m : float, optional
         Flat ground before the step edge, metres; a whole number (>= 1) of
-        spacings.  Default 0.6 m (room for the 0.36 m laboratory rover).
+        spacings.
     landing_length_m : float, optional
-        Flat top of the step before the slope, metres, >= 0.  Default 0.15 m,
-        shorter than the rear-to-front wheel base so the rear wheel can be on
-        the step while the two others are on the slope.
+        Flat top of the step before the slope, metres, >= 0.
     slope_angle_rad : float, optional
-        Inclination of the slope, radians, in ``(0, pi/2)``.  Default 20 deg.
+        Inclination of the slope, radians, in ``(0, pi/2)``.
     slope_rise_m : float, optional
-        Height gained along the slope, metres, >= 0.  Default 0.15 m.
+        Height gained along the slope, metres, >= 0.
     plateau_length_m : float, optional
-        Length of the top plateau, metres, > 0.  Default 0.5 m.
+        Length of the top plateau, metres, > 0.
     width_m : float, optional
         Map extent along ``y``, metres.  Default 1.0 m.
     spacing_m : float, optional

@@ -1,7 +1,7 @@
 """``terrain_server``: publish the terrain map on ``/terrain`` and its status on ``/diagnostics``.
 
-The node loads a terrain (a named course of :mod:`rover_model.terrain`, sized for
-the laboratory rover as ``posture_demo`` sizes it, or a terrain file), publishes
+The node loads a terrain (a named course of :mod:`rover_model.courses`, sized for
+the laboratory rover, or a terrain file), publishes
 it once as an organized ``sensor_msgs/PointCloud2`` with the latched
 ``TERRAIN_QOS`` (transient local: a subscriber that joins later still gets it),
 and publishes it again whenever a terrain parameter is set.  Once a second it
@@ -49,6 +49,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
 
 from rover_model import terrain as terrain_mod
+from rover_model.courses import COURSE_NAMES, course
 from rover_model.errors import RoverModelError
 from rover_model.geometry import preset
 from rover_model.terrain import Terrain
@@ -61,8 +62,8 @@ from rover_msgs_py.node_runtime import run_node
 __all__ = ["NAMED_TERRAINS", "MAX_TERRAIN_POINTS", "SPACING_MIN_M", "SPACING_MAX_M", "DIAGNOSTICS_PERIOD_S",
            "named_terrain", "load_terrain", "TerrainServer", "main"]
 
-#: Terrains known by name; each is sized for the laboratory rover (``preset("fsrl")``) as in ``posture_demo``.
-NAMED_TERRAINS = ("step_then_slope", "flat", "slope", "side_slope", "step", "ditch", "mars", "rough")
+#: Terrains known by name: the courses of :mod:`rover_model.courses`, each sized for the laboratory rover.
+NAMED_TERRAINS = COURSE_NAMES
 #: Largest terrain published, in grid points (12 bytes each in the cloud: 24 MB).
 MAX_TERRAIN_POINTS = 2_000_000
 #: ``spacing_m`` must be greater than this, metres.
@@ -75,33 +76,8 @@ DIAGNOSTICS_PERIOD_S = 1.0
 _TERRAIN_PARAMETERS = ("terrain", "spacing_m", "seed")
 _SEED_MAX = 2**31 - 1
 
-# Feature sizes of the named terrains, from the laboratory rover (as rover_model.demo.build_terrain).
+# The rover the named terrains are sized for.
 _LAB = preset("fsrl")
-_WHEEL_RADIUS_M = _LAB.wheel_radius_m
-_MAP_WIDTH_M = max(1.0, 4.0 * _LAB.track_width_m)
-_STEP_THEN_SLOPE_LENGTH_M = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0)) + 0.5
-_MARS_LAYOUT = terrain_mod.MarsPlatformLayout()
-#: Map extent (length along x, width along y) of each named terrain, metres, for the size check.
-_EXTENTS_M = {
-    "step_then_slope": (_STEP_THEN_SLOPE_LENGTH_M, _MAP_WIDTH_M),
-    "flat": (3.0, _MAP_WIDTH_M),
-    "slope": (3.0, _MAP_WIDTH_M),
-    "side_slope": (3.0, _MAP_WIDTH_M),
-    "step": (2.5, _MAP_WIDTH_M),
-    "ditch": (2.5, _MAP_WIDTH_M),
-    "mars": (_MARS_LAYOUT.length_m, _MARS_LAYOUT.width_m),
-    "rough": (3.0, _MAP_WIDTH_M),
-}
-
-
-def _grid_points(length_m: float, width_m: float, spacing_m: float) -> int:
-    """Number of grid points of a map covering ``length_m`` x ``width_m`` at ``spacing_m`` (upper bound)."""
-    return (math.ceil(length_m / spacing_m) + 1) * (math.ceil(width_m / spacing_m) + 1)
-
-
-def _on_grid(length_m: float, spacing_m: float) -> float:
-    """``length_m`` rounded to a whole number (>= 1) of spacings, metres."""
-    return max(1, round(length_m / spacing_m)) * spacing_m
 
 
 def _check_size(points: int, what: str, spacing_m: float) -> None:
@@ -117,12 +93,8 @@ def named_terrain(name: str, spacing_m: float, seed: int = 0) -> Terrain:
     Parameters
     ----------
     name : str
-        One of :data:`NAMED_TERRAINS`.  The courses are those of ``posture_demo`` for the laboratory rover
-        (map width ``max(1 m, 4 x track width)``): ``step_then_slope`` (thesis figures 4-12 / 5-7), ``flat``
-        (3 m), ``slope`` (18 deg up along x), ``side_slope`` (15 deg up along y), ``step`` (1.2 wheel radii
-        high at x = 1 m), ``ditch`` (4/3 wheel radius deep, one wheel diameter wide at x = 1.2 m), ``mars``
-        (the 10 ft x 8 ft platform of section 5.2.2) and ``rough`` (rms 0.2 wheel radius, correlation 4 wheel
-        radii).  Feature positions are rounded to the grid.
+        One of :data:`NAMED_TERRAINS`: the course of :data:`rover_model.courses.COURSES` for the laboratory rover
+        (``preset("fsrl")``), the map ``posture_demo`` and the tasks of that name drive on at their spacing.
     spacing_m : float
         Grid spacing, metres, in (SPACING_MIN_M, SPACING_MAX_M].
     seed : int, optional
@@ -142,28 +114,9 @@ def named_terrain(name: str, spacing_m: float, seed: int = 0) -> Terrain:
         raise RoverModelError(f"unknown terrain {name!r}; the named terrains are {', '.join(NAMED_TERRAINS)}, "
                               "anything else must be the path of an existing terrain file.")
     h = _spacing(spacing_m)
-    length, width = _EXTENTS_M[name]
-    _check_size(_grid_points(length, width, h), f"terrain {name!r}", h)
-    r = _WHEEL_RADIUS_M
-    if name == "step_then_slope":
-        return terrain_mod.step_then_slope(approach_length_m=_on_grid(0.6, h), width_m=width, spacing_m=h)
-    if name == "flat":
-        return terrain_mod.flat(length, width, spacing_m=h)
-    if name == "slope":
-        return terrain_mod.slope(math.radians(18.0), length_m=length, width_m=width, spacing_m=h)
-    if name == "side_slope":
-        return terrain_mod.slope(math.radians(15.0), azimuth_rad=math.pi / 2, length_m=length, width_m=width,
-                                 spacing_m=h)
-    if name == "step":
-        return terrain_mod.step(1.2 * r, x_step_m=_on_grid(1.0, h), length_m=length, width_m=width, spacing_m=h)
-    if name == "ditch":
-        floor = _on_grid(2.0 * r, h)
-        return terrain_mod.ditch(4.0 * r / 3.0, floor, x_center_m=_on_grid(1.2 - floor / 2.0, h) + floor / 2.0,
-                                 length_m=length, width_m=width, spacing_m=h)
-    if name == "mars":
-        return terrain_mod.mars_platform(spacing_m=h)
-    return terrain_mod.random_rough(rms_height_m=r / 5.0, correlation_length_m=4.0 * r, seed=_seed(seed),
-                                    length_m=length, width_m=width, spacing_m=h)
+    chosen = course(name)
+    _check_size(chosen.grid_points(_LAB, h), f"terrain {name!r}", h)
+    return chosen.terrain(_LAB, h, _seed(seed))
 
 
 def load_terrain(source: str, spacing_m: float, seed: int = 0) -> Terrain:

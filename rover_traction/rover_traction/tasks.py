@@ -12,7 +12,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from rover_model import terrain as terrain_mod
+from rover_model import validation
+from rover_model.courses import THESIS_SLOPE_RAD, course, custom_course
 from rover_model.errors import RoverModelError
 from rover_model.geometry import RoverGeometry, preset
 from rover_model.motor import FSRL_MOTORS, MotorParams
@@ -87,27 +88,53 @@ TASK_NAMES = ("flat", "slope18", "slope18_verge", "step_then_slope", "mars", "cu
 
 #: The thesis's margin of friction over need on its 18 degree slope (5.3.2.1: mu_s = 0.33 against tan 18 deg =
 #: 0.325, "the rover is on the verge of slipping"): mu_s / mu_required = 1.016.
-THESIS_FRICTION_MARGIN = 0.33 / math.tan(math.radians(18.0))
+THESIS_FRICTION_MARGIN = 0.33 / math.tan(THESIS_SLOPE_RAD)
 
 
-def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: float = 20.0,
-              step_height_m: float = 0.0762, friction_margin: float | None = None, **overrides) -> Task:
-    """A named task.
+@dataclass(frozen=True)
+class _TaskSpec:
+    """What a task adds to its course: a time limit, a goal (None: the end of the course's path) and friction
+    (None: the :class:`Task` default)."""
+
+    course: str
+    time_limit_s: float
+    goal_distance_m: float | None = None
+    mu_static: float | None = None
+    mu_dynamic: float | None = None
+    friction_margin: float | None = None
+
+
+_TASKS = {
+    "flat": _TaskSpec("flat", 60.0, goal_distance_m=1.0),
+    "slope18": _TaskSpec("slope18", 120.0, mu_static=0.33, mu_dynamic=0.28),                      # 5.3.2.1
+    "slope18_verge": _TaskSpec("slope18", 120.0, mu_static=0.33, mu_dynamic=0.28,
+                               friction_margin=THESIS_FRICTION_MARGIN),
+    "step_then_slope": _TaskSpec("step_then_slope", 120.0),
+    "mars": _TaskSpec("mars", 120.0, goal_distance_m=1.5),
+    "custom": _TaskSpec("custom", 120.0),
+}
+
+
+def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: float | None = None,
+              step_height_m: float | None = None, friction_margin: float | None = None, **overrides) -> Task:
+    """A named task: a course of :mod:`rover_model.courses` with friction, a time limit and a goal.
 
     Parameters
     ----------
     name : str
-        ``flat`` (1 m on level ground); ``slope18`` (5.3.2.1: from level ground up an 18 degree slope rising
-        0.15 m, with the thesis's mu_s = 0.33 and mu_d = 0.28);
-        ``slope18_verge`` (the same slope with the friction "on the verge of slipping" as the thesis describes it
-        for its rover: mu_s = :data:`THESIS_FRICTION_MARGIN` times what this rover needs to stand on the slope,
-        :func:`friction_requirement`); ``step_then_slope`` (5.3.2.2, figure 5-7: a 3 in step then a 20 degree slope,
-        mu_s = 0.6); ``mars`` (the 5.2.2 platform, north across the ditch); ``custom`` (a step of
-        ``step_height_m`` then a slope of ``slope_deg``; a zero step or slope leaves it out).
+        ``flat`` (1 m on the ``flat`` course); ``slope18`` (5.3.2.1: the ``slope18`` course, from level ground up
+        an 18 degree slope, with the thesis's mu_s = 0.33 and mu_d = 0.28); ``slope18_verge`` (the same course
+        with the friction "on the verge of slipping" as the thesis describes it for its rover: mu_s =
+        :data:`THESIS_FRICTION_MARGIN` times what this rover needs to stand on the slope,
+        :func:`friction_requirement`); ``step_then_slope`` (5.3.2.2, figure 5-7: the ``step_then_slope`` course,
+        mu_s = 0.6); ``mars`` (1.5 m of the ``mars`` course, north across the ditch); ``custom``
+        (:func:`rover_model.courses.custom_course`: a step of ``step_height_m`` then a slope of ``slope_deg``; a
+        zero step or slope leaves it out).  Unless a goal is given, the goal is the end of the course's path (the
+        rear wheel past the obstacle).
     geometry : RoverGeometry, optional
         The rover (default the lab rover, ``preset("fsrl")``).
-    slope_deg, step_height_m : float
-        The ``custom`` course, degrees and m.
+    slope_deg, step_height_m : float, optional
+        The ``custom`` course, degrees and m (default: those of the ``step_then_slope`` course's layout).
     friction_margin : float, optional
         If given, the static friction is this multiple of the most the rover needs anywhere along the path
         (:func:`friction_requirement`), the dynamic one scaled with it; it replaces the task's own friction.
@@ -118,63 +145,30 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
     -------
     Task
     """
-    g = geometry or preset("fsrl")
-    h = g.wheel_radius_m / 2.0
-    width = max(1.0, 4.0 * g.track_width_m)
-    y0 = width / 2.0 - g.track_width_m / 2.0
-    back = g.wheelbase_m + 3.0 * g.wheel_radius_m            # room behind the middle wheel for the rear wheel
-    if name == "flat":
-        length = max(2.5, h * math.ceil((back + 1.0 + g.wheelbase_m + 4.0 * g.wheel_radius_m) / h))
-        t = terrain_mod.flat(length, width, spacing_m=h)
-        base = dict(start_x_m=back, start_y_m=y0, heading_rad=0.0, goal_distance_m=1.0, time_limit_s=60.0)
-    elif name in ("slope18", "slope18_verge", "step_then_slope", "custom"):
-        friction = {}
-        if name in ("slope18", "slope18_verge"):
-            # 5.3.2.1: from level ground up an 18 degree slope to a plateau 0.15 m higher.
-            slope_deg, step_height_m = 18.0, 0.0
-            friction = dict(mu_static=0.33, mu_dynamic=0.28)
-            if name == "slope18_verge" and friction_margin is None:
-                friction_margin = THESIS_FRICTION_MARGIN
-        if name == "step_then_slope":
-            t = terrain_mod.step_then_slope(width_m=width, spacing_m=h)
-            slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0))
-        else:
-            if slope_deg < 0 or step_height_m < 0:
-                raise RoverModelError("custom tasks take slope_deg >= 0 and step_height_m >= 0")
-            if slope_deg > 0:
-                t = terrain_mod.step_then_slope(step_height_m=step_height_m,
-                                                slope_angle_rad=math.radians(slope_deg), slope_rise_m=0.15,
-                                                width_m=width, spacing_m=h)
-                slope_end = 0.6 + 0.15 + 0.15 / math.tan(math.radians(slope_deg))
-            elif step_height_m > 0:
-                x_step = round(0.6 / h) * h
-                t = terrain_mod.step(step_height_m, x_step_m=x_step, length_m=2.5, width_m=width, spacing_m=h)
-                slope_end = x_step
-            else:
-                t = terrain_mod.flat(2.5, width, spacing_m=h)
-                slope_end = 0.6
-        start = 0.6 - 0.05 - g.nominal.front_axle_m[0] - g.wheel_radius_m     # front wheel just before the step
-        start = max(start, back)
-        # Goal: the rear wheel's footprint past the top of the slope (or the step).
-        goal = slope_end - g.nominal.rear_axle_m[0] + 2.0 * g.wheel_radius_m + 0.02 - start
-        base = dict(start_x_m=start, start_y_m=y0, heading_rad=0.0, goal_distance_m=goal, time_limit_s=120.0,
-                    **friction)
-    elif name == "mars":
-        t = terrain_mod.mars_platform(spacing_m=h)
-        base = dict(start_x_m=0.5 + g.track_width_m / 2, start_y_m=back, heading_rad=math.pi / 2,
-                    goal_distance_m=1.5, time_limit_s=120.0)
-    else:
+    if name not in _TASKS:
         raise RoverModelError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
-    base.setdefault("name", name)
-    task = Task(terrain=t, geometry=g, **{**base, **overrides})
+    spec = _TASKS[name]
+    g = geometry or preset("fsrl")
+    if name == "custom":
+        chosen = custom_course(step_height_m, None if slope_deg is None else math.radians(
+            validation.real(slope_deg, "slope_deg", unit="deg")))
+    else:
+        chosen = course(spec.course)
+    drive = chosen.build(g)
+    base = dict(name=name, start_x_m=drive.start_x_m, start_y_m=drive.start_y_m, heading_rad=drive.heading_rad,
+                goal_distance_m=drive.path_length_m if spec.goal_distance_m is None else spec.goal_distance_m,
+                time_limit_s=spec.time_limit_s)
+    base.update({f: getattr(spec, f) for f in ("mu_static", "mu_dynamic") if getattr(spec, f) is not None})
+    task = Task(terrain=drive.terrain, geometry=g, **{**base, **overrides})
+    if friction_margin is None:
+        friction_margin = spec.friction_margin
     if friction_margin is not None:
-        if not (math.isfinite(friction_margin) and friction_margin > 0):
-            raise RoverModelError(f"friction_margin must be a finite number > 0; got {friction_margin!r}")
+        margin = validation.positive(friction_margin, "friction_margin")
         _, need = friction_requirement(task)
         if not np.all(np.isfinite(need)):
             raise RoverModelError(f"task {task.name!r}: no static equilibrium at some point of the path at any "
                                   "friction, so no friction margin can be set")
-        mu_s = friction_margin * float(need.max())
+        mu_s = margin * float(need.max())
         ratio = task.mu_dynamic / task.mu_static
         task = replace(task, mu_static=mu_s, mu_dynamic=mu_s * ratio)
         if overrides:
