@@ -57,7 +57,7 @@ from __future__ import annotations
 import enum
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -221,6 +221,8 @@ class Posture:
 _BATCH_FIELDS = ("body_position_m", "roll_rad", "pitch_rad", "joint_angles_rad", "suspension_angles_rad",
                  "pivot_positions_m", "wheel_centers_m", "contact_points_m", "contact_normals", "ground_normals",
                  "contact_angles_rad", "contact_circle", "rotation", "residual_m", "iterations")
+# Every array of a PostureBatch with one row per pose.
+_POSE_ARRAYS = ("x_m", "y_m", "yaw_rad", *_BATCH_FIELDS, "status", "exact_fallback")
 
 
 @dataclass(frozen=True)
@@ -260,6 +262,24 @@ class PostureBatch:
     def ok(self) -> np.ndarray:
         """Boolean mask of the poses solved."""
         return self.status == PostureStatus.OK
+
+    def __getitem__(self, index):
+        """``batch[i]``: pose ``i``'s :class:`Posture` (as :meth:`posture`); ``batch[mask]``, ``batch[slice]``,
+        ``batch[indices]``: the :class:`PostureBatch` of those poses (boolean mask of shape (N,), slice, or 1-D
+        integer array), in that order."""
+        if isinstance(index, (int, np.integer)) and not isinstance(index, (bool, np.bool_)):
+            return self.posture(index)
+        if not isinstance(index, slice):
+            index = np.asarray(index)
+            if index.size == 0 and index.dtype != bool:
+                index = index.astype(np.intp)
+            if index.ndim != 1 or index.dtype.kind not in "biu":
+                raise TypeError(f"a PostureBatch is indexed by an integer, a slice, a boolean mask of shape "
+                                f"({len(self)},) or a 1-D integer array; got {index!r}")
+            if index.dtype == bool and index.shape != (len(self),):
+                raise IndexError(f"a boolean mask of a PostureBatch of {len(self)} poses must have shape "
+                                 f"({len(self)},); got {index.shape}")
+        return replace(self, **{name: getattr(self, name)[index] for name in _POSE_ARRAYS})
 
     def posture(self, index: int) -> Posture:
         """One pose's :class:`Posture`; raises :class:`PostureError` if that pose has no solution."""

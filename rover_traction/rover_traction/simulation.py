@@ -46,7 +46,7 @@ import hashlib
 import math
 import os
 import weakref
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from time import perf_counter
 
 import numpy as np
@@ -254,9 +254,7 @@ def _path_table(task: Task, s_lo: float, s_hi: float, ds: float) -> _PathTable:
         raise RoverModelError(f"task {task.name!r}: no posture anywhere along the path")
     fill = np.where(ok, np.arange(s.size), np.nonzero(ok)[0][0])
     # Rows without a posture take the first solved one's values (they are masked by ``ok``), not a second solve.
-    sub = batch if ok.all() else replace(batch, **{
-        f.name: getattr(batch, f.name)[fill] for f in fields(batch)
-        if isinstance(getattr(batch, f.name), np.ndarray) and getattr(batch, f.name).shape[:1] == s.shape})
+    sub = batch if ok.all() else batch[fill]
     loads = side_loads(task.geometry, sub, gravity_m_s2=task.gravity_m_s2)
     stab = stability_margin(sub, task.geometry, gravity_m_s2=task.gravity_m_s2)
     # Rolling gain: wheel centre velocity along its ground tangent per unit of s.

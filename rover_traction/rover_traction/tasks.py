@@ -8,7 +8,7 @@ friction, geometry).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -213,9 +213,7 @@ def friction_requirement(task: Task, *, spacing_m: float = 0.005, contact: str =
     ok = np.flatnonzero(batch.ok)
     if ok.size == 0:
         return d, mu
-    sub = replace(batch, **{f.name: getattr(batch, f.name)[ok] for f in fields(batch)
-                            if isinstance(getattr(batch, f.name), np.ndarray)
-                            and getattr(batch, f.name).shape[:1] == d.shape})
+    sub = batch[ok]
     big_mu = 50.0
     res = solve_statics(task.terrain, task.geometry, sub, mu=big_mu, objective="traction",
                         gravity_m_s2=task.gravity_m_s2, motors=task.motors)
