@@ -76,6 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rover_model.errors import RoverModelError
+from rover_model.kinematics import WHEEL_NAMES
 from rover_model.units import OZ_IN_PER_RPM_TO_NM_S_PER_RAD, OZ_IN_TO_NM, RPM_TO_RAD_S
 
 __all__ = [
@@ -104,15 +105,8 @@ FSRL_GEAR_RATIO: float = 501.0
 FSRL_MAX_OUTPUT_SPEED_RAD_S: float = 8.0 * RPM_TO_RAD_S
 #: Rated output torque, 100 oz-in (thesis 5.2.3), in N m.
 FSRL_MAX_OUTPUT_TORQUE_NM: float = 100.0 * OZ_IN_TO_NM
-#: Wheel order used by the presets and by the traction controllers.
-FSRL_WHEEL_NAMES: tuple[str, ...] = (
-    "rear_right",
-    "middle_right",
-    "front_right",
-    "rear_left",
-    "middle_left",
-    "front_left",
-)
+#: Wheel order of the presets: the core's (:data:`rover_model.kinematics.WHEEL_NAMES`).
+FSRL_WHEEL_NAMES: tuple[str, ...] = WHEEL_NAMES
 
 
 @dataclass(frozen=True)
@@ -248,20 +242,21 @@ def motor_from_thesis_units(
     )
 
 
-# Tables 5-1 and 5-2 as printed: (wheel, r k in oz-in/A, tau_c in oz-in, b in oz-in per output rpm).
+# Tables 5-1 and 5-2 as printed, one row per wheel in WHEEL_NAMES order (rear right, middle right, front right,
+# rear left, middle left, front left): (r k in oz-in/A, tau_c in oz-in, b in oz-in per output rpm).
 # b of front right and of the three left wheels is printed in oz-in/V; see the module notes.
 _FSRL_TABLE = (
-    ("rear_right", 781.0, 6.7, 3.61),
-    ("middle_right", 932.0, 8.5, 1.41),
-    ("front_right", 1022.0, 17.2, 2.97),
-    ("rear_left", 920.0, 4.2, 1.16),
-    ("middle_left", 822.0, 7.9, 1.26),
-    ("front_left", 1096.0, 11.0, 1.77),
+    (781.0, 6.7, 3.61),
+    (932.0, 8.5, 1.41),
+    (1022.0, 17.2, 2.97),
+    (920.0, 4.2, 1.16),
+    (822.0, 7.9, 1.26),
+    (1096.0, 11.0, 1.77),
 )
 
 #: The six motors of the MIT/FSRL rover (tables 5-1 and 5-2) in SI, in :data:`FSRL_WHEEL_NAMES` order.
 FSRL_MOTORS: tuple[MotorParams, ...] = tuple(
-    motor_from_thesis_units(k, tau_c, b, wheel=wheel) for wheel, k, tau_c, b in _FSRL_TABLE
+    motor_from_thesis_units(k, tau_c, b, wheel=wheel) for wheel, (k, tau_c, b) in zip(WHEEL_NAMES, _FSRL_TABLE)
 )
 
 
