@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rover_model import validation
 from rover_model.errors import RoverModelError
 from rover_model.units import STANDARD_GRAVITY_M_S2
 
@@ -35,18 +36,6 @@ __all__ = ["rotation_from_quaternion", "yaw_roll_pitch_rad", "gravity_tilt_rad",
 
 #: A quaternion is accepted when its norm is within this of 1 (it is then normalised).
 QUATERNION_NORM_TOLERANCE = 1e-3
-
-
-def _finite(values: ArrayLike, what: str, last: int) -> np.ndarray:
-    try:
-        arr = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise RoverModelError(f"{what} must be real numbers; got {values!r}.") from exc
-    if arr.ndim < 1 or arr.shape[-1] != last:
-        raise RoverModelError(f"{what} must have shape (..., {last}); got shape {arr.shape}.")
-    if not np.isfinite(arr).all():
-        raise RoverModelError(f"{what} must be finite; got {arr!r}.")
-    return arr
 
 
 def rotation_from_quaternion(quaternion_xyzw: ArrayLike) -> np.ndarray:
@@ -67,7 +56,7 @@ def rotation_from_quaternion(quaternion_xyzw: ArrayLike) -> np.ndarray:
     RoverModelError
         For a wrong shape, non-finite values or a norm not close to 1.
     """
-    q = _finite(quaternion_xyzw, "a quaternion (x, y, z, w)", 4)
+    q = validation.real_array(quaternion_xyzw, "a quaternion (x, y, z, w)", tail=(4,))
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(np.abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE):
         raise RoverModelError(
@@ -131,7 +120,7 @@ def gravity_tilt_rad(acceleration_m_s2: ArrayLike) -> tuple[np.ndarray, np.ndarr
     RoverModelError
         For a wrong shape, non-finite values or a zero vector (no direction).
     """
-    f = _finite(acceleration_m_s2, "the specific force (m/s^2)", 3)
+    f = validation.real_array(acceleration_m_s2, "the specific force", tail=(3,), unit="m/s^2")
     fx, fy, fz = np.moveaxis(f, -1, 0)
     if np.any(np.hypot(np.hypot(fx, fy), fz) == 0.0):
         raise RoverModelError("the specific force is zero (free fall); it has no direction to give a tilt.")
@@ -183,16 +172,10 @@ class GravityFilter:
 
     def __init__(self, time_constant_s: float = 0.5, gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
                  static_tolerance_m_s2: float = 0.5) -> None:
-        for name, value, positive in (("time_constant_s", time_constant_s, False),
-                                      ("gravity_m_s2", gravity_m_s2, True),
-                                      ("static_tolerance_m_s2", static_tolerance_m_s2, False)):
-            v = float(value)
-            if not math.isfinite(v) or v < 0.0 or (positive and v == 0.0):
-                raise RoverModelError(f"GravityFilter {name} must be a finite number {'>' if positive else '>='} 0; "
-                                      f"got {value!r}.")
-        self.time_constant_s = float(time_constant_s)
-        self.gravity_m_s2 = float(gravity_m_s2)
-        self.static_tolerance_m_s2 = float(static_tolerance_m_s2)
+        self.time_constant_s = validation.non_negative(time_constant_s, "GravityFilter time_constant_s", unit="s")
+        self.gravity_m_s2 = validation.positive(gravity_m_s2, "GravityFilter gravity_m_s2", unit="m/s^2")
+        self.static_tolerance_m_s2 = validation.non_negative(static_tolerance_m_s2,
+                                                             "GravityFilter static_tolerance_m_s2", unit="m/s^2")
         self.reset()
 
     def reset(self) -> None:
@@ -216,12 +199,8 @@ class GravityFilter:
         RoverModelError
             For a wrong shape or non-finite values (the filter is left unchanged).
         """
-        sample = _finite(acceleration_m_s2, "the specific force (m/s^2)", 3)
-        if sample.shape != (3,):
-            raise RoverModelError(f"one sample of 3 values is required; got shape {sample.shape}.")
-        t = float(time_s)
-        if not math.isfinite(t):
-            raise RoverModelError(f"the sample time must be finite; got {time_s!r}.")
+        sample = validation.real_vector(acceleration_m_s2, "the specific force", 3, unit="m/s^2")
+        t = validation.real(time_s, "the sample time", unit="s")
         if self._value is None or t < self._time_s:
             self._value, self._samples = sample.copy(), 1
         elif t > self._time_s:

@@ -386,7 +386,7 @@ def custom_course(step_height_m: float | None = None, slope_angle_rad: float | N
     layout = StepThenSlopeLayout()
     if step_height_m is not None:
         layout = replace(layout, step_height_m=validation.non_negative(step_height_m, "step_height_m", unit="m"))
-    if slope_angle_rad is not None and validation.in_range(slope_angle_rad, "slope_angle_rad", 0.0, math.pi / 2,
+    if slope_angle_rad is not None and validation.bounded(slope_angle_rad, "slope_angle_rad", low=0.0, high=math.pi / 2,
                                                            high_open=True, unit="rad") == 0.0:
         return StepCourse(x_step_m=layout.approach_length_m, length_m=CUSTOM_LENGTH_M, height_m=layout.step_height_m)
     if slope_angle_rad is not None:

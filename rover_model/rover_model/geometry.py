@@ -51,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import GeometryError
 from rover_model.mass import Manipulator, MassDistribution, PointMass
 
@@ -70,13 +71,6 @@ class NominalConfiguration:
     front_axle_m: tuple[float, float]
     bogie_pivot_m: tuple[float, float]
     rocker_pivot_m: tuple[float, float]
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise GeometryError(f"RoverGeometry.{name} must be a finite number > 0; got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -126,12 +120,12 @@ class RoverGeometry:
     def __post_init__(self) -> None:
         for name in ("l1_m", "l2_m", "l3_m", "l4_m", "track_width_m", "wheel_radius_m", "wheel_width_m",
                      "bogie_limit_rad", "rocker_limit_rad", "max_wheel_torque_nm"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        for name in ("alpha_rad", "beta_rad"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value) or not 0.0 < value < math.pi:
-                raise GeometryError(f"RoverGeometry.{name} must be an included angle in (0, pi) rad; got {value!r}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, validation.positive(getattr(self, name), f"RoverGeometry.{name}",
+                                                               error=GeometryError))
+        for name in ("alpha_rad", "beta_rad"):     # included angles
+            object.__setattr__(self, name, validation.bounded(getattr(self, name), f"RoverGeometry.{name}", low=0.0,
+                                                              high=math.pi, low_open=True, high_open=True,
+                                                              error=GeometryError, unit="rad"))
         if not isinstance(self.mass, MassDistribution):
             raise GeometryError("RoverGeometry.mass must be a MassDistribution")
         if self.wheel_width_m >= self.track_width_m:

@@ -17,26 +17,19 @@ rocker-body pivots, as the thesis's input wrench point of 3.2.2.2).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import GeometryError
 
+# The argument checks, raising GeometryError.
+_positive = partial(validation.positive, error=GeometryError)
+_non_negative = partial(validation.non_negative, error=GeometryError)
+_triple = partial(validation.real_tuple, n=3, error=GeometryError)
+
 __all__ = ["PointMass", "Manipulator", "MassDistribution", "rover_center_of_mass"]
-
-
-def _finite_nonneg(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value < 0.0:
-        raise GeometryError(f"{name} must be a finite, non-negative number; got {value!r}")
-    return value
-
-
-def _vec3(name: str, value) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise GeometryError(f"{name} must be three finite numbers (x, y, z in metres); got {value!r}")
-    return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
 @dataclass(frozen=True)
@@ -55,8 +48,8 @@ class PointMass:
     position_m: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_kg", _finite_nonneg("PointMass.mass_kg", self.mass_kg))
-        object.__setattr__(self, "position_m", _vec3("PointMass.position_m", self.position_m))
+        object.__setattr__(self, "mass_kg", _non_negative(self.mass_kg, "PointMass.mass_kg", unit="kg"))
+        object.__setattr__(self, "position_m", _triple(self.position_m, "PointMass.position_m", unit="m"))
 
 
 @dataclass(frozen=True)
@@ -93,15 +86,14 @@ class Manipulator:
     joint_angles_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "base_position_m", _vec3("Manipulator.base_position_m", self.base_position_m))
+        object.__setattr__(self, "base_position_m", _triple(self.base_position_m, "Manipulator.base_position_m",
+                                                            unit="m"))
         for name in ("upper_arm_length_m", "forearm_length_m"):
-            value = float(getattr(self, name))
-            if not np.isfinite(value) or value <= 0.0:
-                raise GeometryError(f"Manipulator.{name} must be a finite length > 0 m; got {value!r}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, _positive(getattr(self, name), f"Manipulator.{name}", unit="m"))
         for name in ("upper_arm_mass_kg", "forearm_mass_kg", "tool_mass_kg", "held_sample_mass_kg"):
-            object.__setattr__(self, name, _finite_nonneg(f"Manipulator.{name}", getattr(self, name)))
-        object.__setattr__(self, "joint_angles_rad", _vec3("Manipulator.joint_angles_rad", self.joint_angles_rad))
+            object.__setattr__(self, name, _non_negative(getattr(self, name), f"Manipulator.{name}", unit="kg"))
+        object.__setattr__(self, "joint_angles_rad", _triple(self.joint_angles_rad, "Manipulator.joint_angles_rad",
+                                                             unit="rad"))
 
     @property
     def mass_kg(self) -> float:
@@ -167,13 +159,11 @@ class MassDistribution:
     samples: tuple[PointMass, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
-        body = float(self.body_mass_kg)
-        if not np.isfinite(body) or body <= 0.0:
-            raise GeometryError(f"MassDistribution.body_mass_kg must be a finite mass > 0 kg; got {body!r}")
-        object.__setattr__(self, "body_mass_kg", body)
-        object.__setattr__(self, "body_com_m", _vec3("MassDistribution.body_com_m", self.body_com_m))
+        object.__setattr__(self, "body_mass_kg", _positive(self.body_mass_kg, "MassDistribution.body_mass_kg",
+                                                           unit="kg"))
+        object.__setattr__(self, "body_com_m", _triple(self.body_com_m, "MassDistribution.body_com_m", unit="m"))
         for name in ("wheel_mass_kg", "rocker_mass_kg", "bogie_mass_kg"):
-            object.__setattr__(self, name, _finite_nonneg(f"MassDistribution.{name}", getattr(self, name)))
+            object.__setattr__(self, name, _non_negative(getattr(self, name), f"MassDistribution.{name}", unit="kg"))
         if self.manipulator is not None and not isinstance(self.manipulator, Manipulator):
             raise GeometryError("MassDistribution.manipulator must be a Manipulator or None")
         samples = tuple(self.samples)

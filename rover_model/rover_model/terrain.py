@@ -94,12 +94,13 @@ import hashlib
 import math
 import os
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import OffMapError, RoverModelError, TerrainError
 
 __all__ = [
@@ -131,6 +132,10 @@ _INCH_M = 0.0254
 # A coordinate counts as lying on a grid line when it is within this fraction of
 # a spacing of it.
 _GRID_TOL = 1e-6
+# The argument checks, raising TerrainError.
+_as_float = partial(validation.real, error=TerrainError)
+_positive = partial(validation.positive, error=TerrainError)
+_non_negative = partial(validation.non_negative, error=TerrainError)
 # Points per block in the height evaluation: small enough for the temporaries
 # to stay in cache, large enough to amortise the per-block overhead.
 _CHUNK = 32768
@@ -183,7 +188,7 @@ class Terrain:
 
     def __post_init__(self) -> None:
         heights = _validated_heights(self.heights_m)
-        spacing = _as_float(self.spacing_m, "spacing_m", TerrainError)
+        spacing = _as_float(self.spacing_m, "spacing_m")
         if not spacing > 0.0:
             raise TerrainError(f"spacing_m must be a finite length > 0 m; got {self.spacing_m!r}.")
         origin = _validated_origin(self.origin_m)
@@ -619,19 +624,6 @@ def _flat_coordinates(x_m: Any, y_m: Any) -> tuple[np.ndarray, np.ndarray, tuple
     return x.reshape(-1), y.reshape(-1), x.shape
 
 
-def _as_float(value: Any, what: str, error: type[Exception] = TerrainError) -> float:
-    """Convert a scalar to a finite float or raise ``error`` naming ``what``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{what} must be a finite real number; got the boolean {value!r}.")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise error(f"{what} must be a finite real number; got {value!r}.") from None
-    if not math.isfinite(out):
-        raise error(f"{what} must be a finite real number; got {value!r}.")
-    return out
-
-
 def _validated_heights(heights: Any) -> np.ndarray:
     arr = np.asarray(heights)
     if arr.dtype.kind not in "iuf":
@@ -667,20 +659,6 @@ def _validated_origin(origin: Any) -> tuple[float, float]:
     if len(values) != 2:
         raise TerrainError(f"origin_m must be a pair (x, y) of finite metres; got {origin!r}.")
     return (_as_float(values[0], "origin_m[0]"), _as_float(values[1], "origin_m[1]"))
-
-
-def _positive(value: Any, what: str) -> float:
-    out = _as_float(value, what)
-    if out <= 0.0:
-        raise TerrainError(f"{what} must be > 0; got {value!r}.")
-    return out
-
-
-def _non_negative(value: Any, what: str) -> float:
-    out = _as_float(value, what)
-    if out < 0.0:
-        raise TerrainError(f"{what} must be >= 0; got {value!r}.")
-    return out
 
 
 def _cells(extent_m: float, spacing_m: float) -> int:

@@ -4,8 +4,10 @@ In the spirit of spatialmath's ``argcheck``: each check converts its argument (t
 float64 array or a tuple of floats), raises the caller's error class (default
 :class:`~rover_model.errors.RoverModelError`) with a sentence naming the argument, what it must be and what it
 got, and returns the converted value.  ``what`` is the argument's name as the caller's user knows it
-(``"RoverGeometry.l1_m"``, ``"--step-m"``); ``unit`` an optional unit appended to the requirement
-(``"m"`` gives "a finite number > 0 m").  Booleans are refused wherever a number is asked.
+(``"RoverGeometry.l1_m"``, ``"--step-m"``, ``"linear acceleration"``); ``unit``, if given, follows the requirement
+in parentheses ("spacing_m must be > 0 (m); got 0.0.").  The sentences keep to a few forms: "must be a real
+number", "must be finite", "must be > 0", "must be in [a, b]", "must have shape (..., 3)", "must be 3 values".
+Booleans are refused wherever a number is asked.
 """
 
 from __future__ import annotations
@@ -17,138 +19,128 @@ import numpy as np
 
 from rover_model.errors import RoverModelError
 
-__all__ = ["real", "positive", "non_negative", "in_range", "integer", "real_array", "real_vector",
-           "real_tuple", "per_wheel", "nonempty_text"]
+__all__ = ["real", "bounded", "positive", "non_negative", "integer", "real_array", "real_vector", "real_tuple",
+           "real_or_sequence"]
 
 Error = type[Exception]
 
 
-def _with_unit(requirement: str, unit: str) -> str:
-    return f"{requirement} {unit}" if unit else requirement
-
-
-def _float(value: Any, what: str, requirement: str, error: Error) -> float:
-    """``value`` as a float, or ``error`` saying it must meet ``requirement``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{what} must be {requirement}; got the boolean {value!r}.")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise error(f"{what} must be {requirement}; got {value!r}.") from None
-    if not math.isfinite(out):
-        raise error(f"{what} must be {requirement}; got {value!r}.")
-    return out
+def _unit(unit: str) -> str:
+    return f" ({unit})" if unit else ""
 
 
 def real(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "") -> float:
     """``value`` as a finite float."""
-    return _float(value, what, _with_unit("a finite real number", unit), error)
+    if isinstance(value, (bool, np.bool_)):
+        raise error(f"{what} must be a real number{_unit(unit)}; got the boolean {value!r}.")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{what} must be a real number{_unit(unit)}; got {value!r}.") from None
+    if not math.isfinite(out):
+        raise error(f"{what} must be finite{_unit(unit)}; got {value!r}.")
+    return out
+
+
+def bounded(value: Any, what: str, *, low: float | None = None, high: float | None = None, low_open: bool = False,
+            high_open: bool = False, error: Error = RoverModelError, unit: str = "") -> float:
+    """``value`` as a finite float within the bounds given (each closed unless said open)."""
+    out = real(value, what, error=error, unit=unit)
+    below = low is not None and (out < low or (low_open and out == low))
+    above = high is not None and (out > high or (high_open and out == high))
+    if below or above:
+        if low is not None and high is not None:
+            need = f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        elif low is not None:
+            need = f"{'>' if low_open else '>='} {low}"
+        else:
+            need = f"{'<' if high_open else '<='} {high}"
+        raise error(f"{what} must be {need}{_unit(unit)}; got {value!r}.")
+    return out
 
 
 def positive(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "") -> float:
     """``value`` as a finite float > 0."""
-    requirement = _with_unit("a finite number > 0", unit)
-    out = _float(value, what, requirement, error)
-    if out <= 0.0:
-        raise error(f"{what} must be {requirement}; got {value!r}.")
-    return out
+    return bounded(value, what, low=0, low_open=True, error=error, unit=unit)
 
 
 def non_negative(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "") -> float:
     """``value`` as a finite float >= 0."""
-    requirement = _with_unit("a finite number >= 0", unit)
-    out = _float(value, what, requirement, error)
-    if out < 0.0:
-        raise error(f"{what} must be {requirement}; got {value!r}.")
-    return out
-
-
-def in_range(value: Any, what: str, low: float, high: float, *, low_open: bool = False, high_open: bool = False,
-             error: Error = RoverModelError, unit: str = "") -> float:
-    """``value`` as a finite float in the interval from ``low`` to ``high`` (each end closed unless open)."""
-    interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
-    requirement = _with_unit(f"a finite number in {interval}", unit)
-    out = _float(value, what, requirement, error)
-    if out < low or out > high or (low_open and out == low) or (high_open and out == high):
-        raise error(f"{what} must be {requirement}; got {value!r}.")
-    return out
+    return bounded(value, what, low=0, error=error, unit=unit)
 
 
 def integer(value: Any, what: str, *, low: int | None = None, high: int | None = None,
             error: Error = RoverModelError) -> int:
-    """``value`` as an int (Python or numpy integer, not a bool or a float) in ``low..high`` where given."""
-    bounds = (f" >= {low}" if high is None else "") if low is not None else (f" <= {high}" if high is not None else "")
+    """``value`` as an int (a Python or numpy integer, not a bool or a float) in ``low..high`` where given."""
     if low is not None and high is not None:
-        bounds = f" in {low}..{high}"
+        need = f" in {low}..{high}"
+    else:
+        need = f" >= {low}" if low is not None else (f" <= {high}" if high is not None else "")
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise error(f"{what} must be an integer{bounds}; got {value!r}.")
+        raise error(f"{what} must be an integer{need}; got {value!r}.")
     out = int(value)
     if (low is not None and out < low) or (high is not None and out > high):
-        raise error(f"{what} must be an integer{bounds}; got {value!r}.")
+        raise error(f"{what} must be an integer{need}; got {value!r}.")
     return out
 
 
+def _float_array(value: Any, what: str, error: Error, unit: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise error(f"{what} must be an array of real numbers{_unit(unit)}; got {value!r}.") from None
+
+
 def real_array(value: Any, what: str, *, shape: tuple[int, ...] | None = None,
-               tail: tuple[int, ...] | None = None, error: Error = RoverModelError, unit: str = "") -> np.ndarray:
-    """``value`` as a float64 array of finite values (a view when it already is one).
+               tail: tuple[int, ...] | None = None, finite: bool = True, error: Error = RoverModelError,
+               unit: str = "") -> np.ndarray:
+    """``value`` as a float64 array (a view when it already is one), finite unless ``finite=False``.
 
     ``shape`` asks an exact shape, ``tail`` the trailing dimensions (``(3,)`` is ``(..., 3)``).
     """
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise error(f"{what} must be an array of real numbers{' in ' + unit if unit else ''}; got {value!r}.") \
-            from None
+    arr = _float_array(value, what, error, unit)
     if shape is not None and arr.shape != tuple(shape):
         raise error(f"{what} must have shape {tuple(shape)}; got shape {arr.shape}.")
     if tail is not None and (arr.ndim < len(tail) or arr.shape[arr.ndim - len(tail):] != tuple(tail)):
         raise error(f"{what} must have shape (..., {', '.join(map(str, tail))}); got shape {arr.shape}.")
-    if not np.isfinite(arr).all():
-        raise error(f"{what} must be finite everywhere; it holds NaN or infinite values.")
+    if finite and not np.isfinite(arr).all():
+        raise error(f"{what} must be finite everywhere{_unit(unit)}; it holds non-finite values (NaN or inf).")
     return arr
 
 
-def real_vector(value: Any, n: int, what: str, *, error: Error = RoverModelError, unit: str = "") -> np.ndarray:
-    """``value`` as a float64 array of ``n`` finite values, shape ``(n,)``; a wrong shape names what is asked."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or arr.shape != (n,) or not np.isfinite(arr).all():
-        shown = arr.shape if arr is not None and arr.shape != (n,) else value
-        got = f"shape {shown}" if arr is not None and arr.shape != (n,) else f"{shown!r}"
-        raise error(f"{what} must be {n} finite numbers{' in ' + unit if unit else ''}; got {got}.")
+def real_vector(value: Any, what: str, n: int, *, error: Error = RoverModelError, unit: str = "") -> np.ndarray:
+    """``value`` as a float64 array of ``n`` finite values, shape ``(n,)``; the error names the first bad element."""
+    arr = _float_array(value, what, error, unit)
+    if arr.shape != (n,):
+        raise error(f"{what} must be {n} values{_unit(unit)}; got shape {arr.shape}.")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise error(f"{what} must be finite{_unit(unit)}; element {i} is {arr[i]!r}.")
     return arr
 
 
-def real_tuple(value: Any, n: int, what: str, *, error: Error = RoverModelError, unit: str = "") -> tuple:
-    """``value`` as a tuple of ``n`` finite floats."""
-    return tuple(float(v) for v in real_vector(value, n, what, error=error, unit=unit))
+def real_tuple(value: Any, what: str, n: int, *, error: Error = RoverModelError, unit: str = "") -> tuple:
+    """``value`` as a tuple of ``n`` finite floats (:func:`real_vector`)."""
+    return tuple(real_vector(value, what, n, error=error, unit=unit).tolist())
 
 
-def per_wheel(value: Any, n: int, what: str, *, error: Error = RoverModelError) -> tuple[float, ...]:
-    """A number, or a sequence of 1 or ``n`` numbers, as ``n`` floats (one per wheel)."""
+def real_or_sequence(value: Any, what: str, n: int, *, error: Error = RoverModelError) -> tuple[float, ...]:
+    """A number, or a sequence of 1 or ``n`` numbers, as ``n`` floats (not checked for finiteness)."""
+    need = f"{what} must be a number or a sequence of 1 or {n} numbers"
     try:
         v = float(value)
         return (v,) * n
     except TypeError:
-        seq = None
+        pass
     except ValueError:
-        raise error(f"{what} must be a number or a sequence of 1 or {n} numbers; got {value!r}") from None
+        raise error(f"{need}; got {value!r}") from None
     try:
         seq = tuple(float(x) for x in value)
     except (TypeError, ValueError):
-        raise error(f"{what} must be a number or a sequence of 1 or {n} numbers; got {value!r}") from None
+        raise error(f"{need}; got {value!r}") from None
     if len(seq) == 1:
         return seq * n
     if len(seq) != n:
-        raise error(f"{what} must be a number or a sequence of 1 or {n} numbers; got {len(seq)} numbers")
+        raise error(f"{need}; got {len(seq)} numbers")
     return seq
-
-
-def nonempty_text(value: Any, what: str, *, error: Error = RoverModelError) -> str:
-    """``value`` as a string that is not blank."""
-    if not isinstance(value, str) or not value.strip():
-        raise error(f"{what} must be a non-empty string; got {value!r}.")
-    return value
-

@@ -94,15 +94,15 @@ def test_custom_course():
     assert step_only.terrain.shape == (48, 101)
     assert_allclose(step_only.path_length_m, 0.6 + REAR_REACH - BACK, atol=1e-12)
     assert np.array_equal(courses.custom_course(0.0, 0.0).build(g).terrain.heights_m, np.zeros((48, 101)))
-    with pytest.raises(RoverModelError, match="step_height_m must be a finite number >= 0 m"):
+    with pytest.raises(RoverModelError, match=r"step_height_m must be >= 0 \(m\)"):
         courses.custom_course(-0.01, 0.2)
-    with pytest.raises(RoverModelError, match=r"slope_angle_rad must be a finite number in \[0.0, 1.57"):
+    with pytest.raises(RoverModelError, match=r"slope_angle_rad must be in \[0.0, 1.57"):
         courses.custom_course(0.0, math.pi / 2)
 
 
 def test_build_checks_the_spacing_and_the_grid():
     g = preset("fsrl")
-    with pytest.raises(RoverModelError, match="spacing_m must be a finite number > 0 m"):
+    with pytest.raises(RoverModelError, match=r"spacing_m must be > 0 \(m\)"):
         courses.course("flat").build(g, 0.0)
     with pytest.raises(TerrainError, match="correlation_length_m"):          # 0.2 m cannot be resolved at 0.3 m
         courses.course("rough").build(g, 0.3)
