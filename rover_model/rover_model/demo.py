@@ -1,4 +1,4 @@
-"""``posture_demo``: drive the rover along a named course (:mod:`rover_model.courses`) and report its posture and stability.
+"""``posture_demo``: drive the rover along a named course or across a terrain file; report its posture and stability.
 
 For each position along the path the inverse kinematics (thesis 2.4) gives the full 3-D posture and the stability
 margins (3.5.1) are evaluated from the centre of mass of the whole rover. The command prints progress, a table of

@@ -73,9 +73,11 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import StaticsError
 from rover_model.planar import SINGULAR_RTOL, PlanarSide, affine_solution
 
@@ -178,18 +180,11 @@ class TorqueDistribution:
 
 
 # ---------------------------------------------------------------------------------------------------- helpers
-def _finite(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise StaticsError(f"{name} must be an array of numbers; got {value!r}") from exc
-    if not np.all(np.isfinite(arr)):
-        raise StaticsError(f"{name} must be finite everywhere; it holds NaN or infinite values")
-    return arr
+_real_array = partial(validation.real_array, error=StaticsError)     # the argument check, raising StaticsError
 
 
 def _per_wheel(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    arr = _finite(name, value)
+    arr = _real_array(value, name)
     try:
         return np.broadcast_to(arr, shape + (3,))
     except ValueError as exc:
@@ -1201,12 +1196,11 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
     """
     if objective not in OBJECTIVES:
         raise StaticsError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
-    if not (np.isfinite(rtol) and rtol >= 0.0):
-        raise StaticsError(f"rtol must be a finite number >= 0; got {rtol!r}")
+    rtol = validation.non_negative(rtol, "rtol", error=StaticsError)
     aff = affine_solution(side, force_x_n, force_z_n, moment_y_nm, singular_rtol=singular_rtol,
                           raise_on_singular=False)
     shape = aff.singular.shape
-    fx, fz, my = (np.broadcast_to(_finite(n, v), shape) for n, v in
+    fx, fz, my = (np.broadcast_to(_real_array(v, n), shape) for n, v in
                   (("force_x_n", force_x_n), ("force_z_n", force_z_n), ("moment_y_nm", moment_y_nm)))
     mu_a = _per_wheel("mu", mu, shape)
     tau_a = _per_wheel("tau_sat_nm", tau_sat_nm, shape)
@@ -1315,8 +1309,8 @@ def torque_saturation_ratio(torques_nm, tau_sat_nm) -> np.ndarray:
     ndarray
         Dimensionless; above 1 the motor cannot deliver the torque.
     """
-    tau = _finite("torques_nm", torques_nm)
-    sat = _finite("tau_sat_nm", tau_sat_nm)
+    tau = _real_array(torques_nm, "torques_nm")
+    sat = _real_array(tau_sat_nm, "tau_sat_nm")
     if np.any(sat <= 0.0):
         raise StaticsError("tau_sat_nm must be > 0")
     return np.abs(tau) / sat
@@ -1344,9 +1338,9 @@ def slip_ratio(traction_forces_n, normal_forces_n, mu) -> np.ndarray:
     StaticsError
         For non-finite inputs, a negative normal force (the ground cannot pull) or ``mu <= 0``.
     """
-    t = _finite("traction_forces_n", traction_forces_n)
-    n = _finite("normal_forces_n", normal_forces_n)
-    m = _finite("mu", mu)
+    t = _real_array(traction_forces_n, "traction_forces_n")
+    n = _real_array(normal_forces_n, "normal_forces_n")
+    m = _real_array(mu, "mu")
     if np.any(n < 0.0):
         raise StaticsError("normal_forces_n must be >= 0 (a negative normal force would pull the wheel down)")
     if np.any(m <= 0.0):
@@ -1370,9 +1364,9 @@ def motor_power_weights(resistance_ohm, gear_ratio, torque_constant_nm_per_a) ->
     ndarray
         W/(N m)^2. (3-41 prints ``R / (r k^2)``; with 3-39 and 3-40 the gear ratio enters squared.)
     """
-    r = _finite("resistance_ohm", resistance_ohm)
-    n = _finite("gear_ratio", gear_ratio)
-    k = _finite("torque_constant_nm_per_a", torque_constant_nm_per_a)
+    r = _real_array(resistance_ohm, "resistance_ohm")
+    n = _real_array(gear_ratio, "gear_ratio")
+    k = _real_array(torque_constant_nm_per_a, "torque_constant_nm_per_a")
     if np.any(r <= 0.0) or np.any(n <= 0.0) or np.any(k <= 0.0):
         raise StaticsError("resistance_ohm, gear_ratio and torque_constant_nm_per_a must be > 0")
     return r / (n * k) ** 2
@@ -1393,7 +1387,7 @@ def power_w(torques_nm, resistance_ohm, gear_ratio, torque_constant_nm_per_a) ->
     ndarray (...)
         W.
     """
-    tau = _finite("torques_nm", torques_nm)
+    tau = _real_array(torques_nm, "torques_nm")
     if tau.ndim == 0:
         raise StaticsError("torques_nm must have a wheel axis (shape (..., W))")
     return np.sum(motor_power_weights(resistance_ohm, gear_ratio, torque_constant_nm_per_a) * tau ** 2, axis=-1)

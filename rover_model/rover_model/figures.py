@@ -50,10 +50,12 @@ import argparse
 import math
 import sys
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import GeometryError, RoverModelError, StaticsError
 from rover_model.geometry import PRESETS, RoverGeometry, preset
 from rover_model.mass import rover_center_of_mass
@@ -104,6 +106,12 @@ COM_PLACEMENTS = ("rocker_pivot", "preset")
 WHEEL_LABELS = ("rear", "middle", "front")
 
 
+# The argument checks, raising StaticsError.
+_real = partial(validation.real, error=StaticsError)
+_positive = partial(validation.positive, error=StaticsError)
+_non_negative = partial(validation.non_negative, error=StaticsError)
+
+
 def _rotate(v: np.ndarray, angle_rad: float) -> np.ndarray:
     """Rotate planar vectors ``v`` (..., 2) counter-clockwise in the (x'' right, z'' up) picture."""
     c, s = math.cos(angle_rad), math.sin(angle_rad)
@@ -112,20 +120,6 @@ def _rotate(v: np.ndarray, angle_rad: float) -> np.ndarray:
 
 def _wrap(angle_rad: float) -> float:
     return math.atan2(math.sin(angle_rad), math.cos(angle_rad))
-
-
-def _finite(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as exc:
-        raise StaticsError(f"{name} must be a number; got {value!r}") from exc
-    if not math.isfinite(value):
-        raise StaticsError(f"{name} must be finite; got {value!r}")
-    if positive and value <= 0.0:
-        raise StaticsError(f"{name} must be > 0; got {value!r}")
-    if nonnegative and value < 0.0:
-        raise StaticsError(f"{name} must be >= 0; got {value!r}")
-    return value
 
 
 # ---------------------------------------------------------------------------------------------------- postures
@@ -162,7 +156,7 @@ def _flat_posture(geometry: RoverGeometry, contact_angles_rad=(0.0, 0.0, 0.0)) -
 
 
 def _step_posture(geometry: RoverGeometry, step_height_m: float) -> _Posture:
-    h = _finite("step_height_m", step_height_m, positive=True)
+    h = _positive(step_height_m, "step_height_m")
     centers, q0, p0 = _nominal_points(geometry)
     rear0, mid0, front0 = centers
     spacing = front0[0] - mid0[0]
@@ -263,7 +257,7 @@ def front_slope_side(geometry: RoverGeometry, slope_rad: float = FRONT_SLOPE_ANG
     StaticsError
         If ``slope_rad`` is not finite or not within (-pi/2, pi/2).
     """
-    a = _finite("slope_rad", slope_rad)
+    a = _real(slope_rad, "slope_rad")
     if not -math.pi / 2 < a < math.pi / 2:
         raise StaticsError(f"slope_rad must be within (-pi/2, pi/2) rad; got {a!r}")
     return _side(geometry, _flat_posture(geometry, (0.0, 0.0, a)))
@@ -316,7 +310,7 @@ def _center_of_mass(geometry: RoverGeometry, posture: _Posture) -> np.ndarray:
 def _side_load(geometry: RoverGeometry, posture: _Posture, placement: str, gravity_m_s2: float) -> SideLoad:
     if placement not in COM_PLACEMENTS:
         raise StaticsError(f"com must be one of {', '.join(COM_PLACEMENTS)}; got {placement!r}")
-    g = _finite("gravity_m_s2", gravity_m_s2, positive=True)
+    g = _positive(gravity_m_s2, "gravity_m_s2")
     half_weight = geometry.total_mass_kg * g / 2.0
     com = posture.rocker_pivot_m.copy() if placement == "rocker_pivot" else _center_of_mass(geometry, posture)
     return SideLoad(force_z_n=-half_weight,
@@ -361,7 +355,7 @@ def _posture(geometry: RoverGeometry, ground: str, step_height_m: float, slope_r
     if ground == "middle_step":
         return _step_posture(geometry, step_height_m)
     if ground == "front_slope":
-        a = _finite("slope_rad", slope_rad)
+        a = _real(slope_rad, "slope_rad")
         if not -math.pi / 2 < a < math.pi / 2:
             raise StaticsError(f"slope_rad must be within (-pi/2, pi/2) rad; got {a!r}")
         return _flat_posture(geometry, (0.0, 0.0, a))
@@ -433,7 +427,7 @@ def front_slope_case(geometry: RoverGeometry | None = None, *, slope_rad: float 
     """Figure 4-6: front wheel on a ``slope_rad`` slope, equal centre altitudes, ``middle_torque_nm`` (N m) added."""
     geometry = preset("fsrl") if geometry is None else geometry
     posture = _posture(geometry, "front_slope", STEP_HEIGHT_M, slope_rad)
-    tau2 = _finite("middle_torque_nm", middle_torque_nm)
+    tau2 = _real(middle_torque_nm, "middle_torque_nm")
     deg = math.degrees(slope_rad)
     desc = f"front wheel on a {deg:.0f} deg slope, middle torque {nm_to_oz_in(tau2):.0f} oz-in added"
     return _case("front_slope", "4-6", desc, geometry, posture, com, gravity_m_s2, [0.0, tau2, 0.0],
@@ -510,8 +504,8 @@ class FigureCurves:
 
 
 def _check_friction(mu_static, mu_dynamic) -> tuple[float, float]:
-    mu_s = _finite("mu_static", mu_static, nonnegative=True)
-    mu_d = _finite("mu_dynamic", mu_dynamic, nonnegative=True)
+    mu_s = _non_negative(mu_static, "mu_static")
+    mu_d = _non_negative(mu_dynamic, "mu_dynamic")
     if mu_d > mu_s:
         raise StaticsError(f"mu_dynamic ({mu_d}) must not exceed mu_static ({mu_s})")
     return mu_s, mu_d
@@ -546,7 +540,7 @@ def torque_sweep(case: StaticsCase, wheel: int, *, torque_limit_nm: float = MOTO
         raise StaticsError(f"wheel must be 0 (rear), 1 (middle) or 2 (front); got {wheel!r}")
     if not isinstance(points, (int, np.integer)) or isinstance(points, bool) or points < 2:
         raise StaticsError(f"points must be an integer >= 2; got {points!r}")
-    limit = _finite("torque_limit_nm", torque_limit_nm, positive=True)
+    limit = _positive(torque_limit_nm, "torque_limit_nm")
     mu_s, mu_d = _check_friction(mu_static, mu_dynamic)
     swept = np.linspace(-limit, limit, int(points))
     torques = np.tile(case.base_torques_nm, (int(points), 1))
@@ -754,7 +748,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     try:
-        limit = oz_in_to_nm(_finite("--torque-limit-oz-in", args.torque_limit_oz_in, positive=True))
+        limit = oz_in_to_nm(_positive(args.torque_limit_oz_in, "--torque-limit-oz-in"))
         figures = thesis_figures(preset(args.geometry), com=args.com.replace("-", "_"),
                                  step_height_m=args.step_height_m, torque_limit_nm=limit, points=args.points,
                                  mu_static=args.mu_static, mu_dynamic=args.mu_dynamic)

@@ -75,6 +75,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rover_model import validation
 from rover_model.errors import RoverModelError
 from rover_model.kinematics import WHEEL_NAMES
 from rover_model.units import OZ_IN_PER_RPM_TO_NM_S_PER_RAD, OZ_IN_TO_NM, RPM_TO_RAD_S
@@ -150,23 +151,14 @@ class MotorParams:
 
     def __post_init__(self) -> None:
         for field in fields(self):
-            if field.name == "wheel":
-                continue
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise RoverModelError(f"MotorParams.{field.name} must be a real number, got {value!r}")
-            if not math.isfinite(value):
-                raise RoverModelError(f"MotorParams.{field.name} must be finite, got {value!r}")
-            object.__setattr__(self, field.name, float(value))
-        positive = ("torque_constant_nm_per_a", "max_output_speed_rad_s", "max_output_torque_nm", "resistance_ohm")
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise RoverModelError(f"MotorParams.{name} must be > 0, got {getattr(self, name)!r}")
-        if self.gear_ratio < 1.0:
-            raise RoverModelError(f"MotorParams.gear_ratio must be >= 1 (a reduction), got {self.gear_ratio!r}")
+            if field.name != "wheel":
+                object.__setattr__(self, field.name, validation.real(getattr(self, field.name),
+                                                                     f"MotorParams.{field.name}"))
+        for name in ("torque_constant_nm_per_a", "max_output_speed_rad_s", "max_output_torque_nm", "resistance_ohm"):
+            validation.positive(getattr(self, name), f"MotorParams.{name}")
+        validation.bounded(self.gear_ratio, "MotorParams.gear_ratio", low=1.0)          # a reduction
         for name in ("viscous_friction_nm_s_per_rad", "coulomb_friction_nm"):
-            if getattr(self, name) < 0.0:
-                raise RoverModelError(f"MotorParams.{name} must be >= 0, got {getattr(self, name)!r}")
+            validation.non_negative(getattr(self, name), f"MotorParams.{name}")
         if self.coulomb_friction_nm >= self.max_output_torque_nm:
             raise RoverModelError(
                 "MotorParams.coulomb_friction_nm must be below max_output_torque_nm, otherwise the motor "
@@ -277,19 +269,6 @@ def _parameter(params: MotorLike, name: str) -> float | np.ndarray:
     return np.array([getattr(item, name) for item in params], dtype=float)
 
 
-def _finite(value: ArrayLike, what: str) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(array)):
-        raise RoverModelError(f"{what} must be finite everywhere, got a non-finite value")
-    return array
-
-
-def _band(rest_band_rad_s: float) -> float:
-    if not (isinstance(rest_band_rad_s, (int, float)) and math.isfinite(rest_band_rad_s) and rest_band_rad_s >= 0.0):
-        raise RoverModelError(f"rest_band_rad_s must be a finite number >= 0, got {rest_band_rad_s!r}")
-    return float(rest_band_rad_s)
-
-
 def _result(array: np.ndarray) -> float | np.ndarray:
     return float(array) if array.ndim == 0 else array
 
@@ -324,9 +303,9 @@ def output_torque_nm(
     gain = _parameter(params, "output_torque_constant_nm_per_a")
     viscous = _parameter(params, "viscous_friction_nm_s_per_rad")
     coulomb = _parameter(params, "coulomb_friction_nm")
-    current = _finite(current_a, "current_a")
-    omega = _finite(omega_rad_s, "omega_rad_s")
-    band = _band(rest_band_rad_s)
+    current = validation.real_array(current_a, "current_a")
+    omega = validation.real_array(omega_rad_s, "omega_rad_s")
+    band = validation.non_negative(rest_band_rad_s, "rest_band_rad_s", unit="rad/s")
     drive = gain * current
     moving = np.abs(omega) > band
     turning = drive - viscous * omega - coulomb * np.sign(omega)
@@ -373,9 +352,9 @@ def current_for_torque_a(
     coulomb = _parameter(params, "coulomb_friction_nm")
     limit_current = _parameter(params, "max_current_a")
     limit_torque = _parameter(params, "max_output_torque_nm")
-    torque = np.clip(_finite(torque_nm, "torque_nm"), -limit_torque, limit_torque)
-    omega = _finite(omega_rad_s, "omega_rad_s")
-    band = _band(rest_band_rad_s)
+    torque = np.clip(validation.real_array(torque_nm, "torque_nm"), -limit_torque, limit_torque)
+    omega = validation.real_array(omega_rad_s, "omega_rad_s")
+    band = validation.non_negative(rest_band_rad_s, "rest_band_rad_s", unit="rad/s")
     moving = np.abs(omega) > band
     turning = torque + viscous * omega + coulomb * np.sign(omega)
     resting = torque + coulomb * np.sign(torque)
@@ -399,19 +378,19 @@ def saturate_torque_nm(params: MotorLike, torque_nm: ArrayLike) -> float | np.nd
         Clipped torques, N m.
     """
     limit = _parameter(params, "max_output_torque_nm")
-    return _result(np.clip(_finite(torque_nm, "torque_nm"), -limit, limit))
+    return _result(np.clip(validation.real_array(torque_nm, "torque_nm"), -limit, limit))
 
 
 def saturate_current_a(params: MotorLike, current_a: ArrayLike) -> float | np.ndarray:
     """Clip currents to ``[-max_current_a, max_current_a]`` (see :attr:`MotorParams.max_current_a`)."""
     limit = _parameter(params, "max_current_a")
-    return _result(np.clip(_finite(current_a, "current_a"), -limit, limit))
+    return _result(np.clip(validation.real_array(current_a, "current_a"), -limit, limit))
 
 
 def saturate_speed_rad_s(params: MotorLike, omega_rad_s: ArrayLike) -> float | np.ndarray:
     """Clip output speeds to ``[-max_output_speed_rad_s, max_output_speed_rad_s]``."""
     limit = _parameter(params, "max_output_speed_rad_s")
-    return _result(np.clip(_finite(omega_rad_s, "omega_rad_s"), -limit, limit))
+    return _result(np.clip(validation.real_array(omega_rad_s, "omega_rad_s"), -limit, limit))
 
 
 def resistive_power_w(params: MotorLike, current_a: ArrayLike) -> float | np.ndarray:
@@ -430,7 +409,7 @@ def resistive_power_w(params: MotorLike, current_a: ArrayLike) -> float | np.nda
         Power per motor, W; sum over the motor axis for the rover's ``P``.
     """
     resistance = _parameter(params, "resistance_ohm")
-    current = _finite(current_a, "current_a")
+    current = validation.real_array(current_a, "current_a")
     return _result(resistance * current**2)
 
 
@@ -456,5 +435,5 @@ def power_for_output_torques_w(params: MotorLike, torque_nm: ArrayLike) -> float
     """
     resistance = _parameter(params, "resistance_ohm")
     gain = _parameter(params, "output_torque_constant_nm_per_a")
-    torque = _finite(torque_nm, "torque_nm")
+    torque = validation.real_array(torque_nm, "torque_nm")
     return _result(resistance * (torque / gain) ** 2)

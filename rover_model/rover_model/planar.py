@@ -90,9 +90,11 @@ import enum
 import itertools
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import StaticsError
 
 __all__ = [
@@ -123,16 +125,12 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _finite_array(name: str, value, tail: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise StaticsError(f"{name} must be an array of numbers; got {value!r}") from exc
-    if arr.ndim < len(tail) or arr.shape[arr.ndim - len(tail):] != tail:
-        raise StaticsError(f"{name} must have shape (..., {', '.join(map(str, tail))}); got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise StaticsError(f"{name} must be finite everywhere; it holds NaN or infinite values")
-    return arr
+# The argument checks, raising StaticsError.
+_real = partial(validation.real, error=StaticsError)
+_non_negative = partial(validation.non_negative, error=StaticsError)
+_real_array = partial(validation.real_array, error=StaticsError)
+_real_tuple = partial(validation.real_tuple, error=StaticsError)
+_per_wheel = partial(validation.real_or_sequence, n=3, error=StaticsError)     # a number, or 1 or 3 numbers
 
 
 def _broadcast(name: str, arr: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -143,7 +141,7 @@ def _broadcast(name: str, arr: np.ndarray, shape: tuple[int, ...]) -> np.ndarray
 
 
 def _load(name: str, value) -> np.ndarray:
-    return _finite_array(name, value, ())
+    return _real_array(value, name)
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,11 +179,11 @@ class PlanarSide:
     wheel_radius_m: float | np.ndarray
 
     def __post_init__(self) -> None:
-        cp = _finite_array("PlanarSide.contact_points_m", self.contact_points_m, (3, 2))
-        ang = _finite_array("PlanarSide.contact_angles_rad", self.contact_angles_rad, (3,))
-        bp = _finite_array("PlanarSide.bogie_pivot_m", self.bogie_pivot_m, (2,))
-        rp = _finite_array("PlanarSide.rocker_pivot_m", self.rocker_pivot_m, (2,))
-        rad = _finite_array("PlanarSide.wheel_radius_m", self.wheel_radius_m, ())
+        cp = _real_array(self.contact_points_m, "PlanarSide.contact_points_m", tail=(3, 2))
+        ang = _real_array(self.contact_angles_rad, "PlanarSide.contact_angles_rad", tail=(3,))
+        bp = _real_array(self.bogie_pivot_m, "PlanarSide.bogie_pivot_m", tail=(2,))
+        rp = _real_array(self.rocker_pivot_m, "PlanarSide.rocker_pivot_m", tail=(2,))
+        rad = _real_array(self.wheel_radius_m, "PlanarSide.wheel_radius_m")
         if np.any(rad <= 0.0):
             raise StaticsError(f"PlanarSide.wheel_radius_m must be > 0; got a minimum of {rad.min()!r}")
         try:
@@ -699,9 +697,8 @@ def planar_response(side: PlanarSide, torques_nm, force_z_n, moment_y_nm, *, mu_
         For non-finite inputs, shapes that do not broadcast, negative friction coefficients,
         ``mu_dynamic > mu_static``, non-positive inertias or a bad ``rtol``.
     """
-    if not (np.isfinite(rtol) and rtol >= 0.0):
-        raise StaticsError(f"rtol must be a finite number >= 0; got {rtol!r}")
-    tau = _finite_array("torques_nm", torques_nm, (3,))
+    rtol = _non_negative(rtol, "rtol")
+    tau = _real_array(torques_nm, "torques_nm", tail=(3,))
     shape, (fz, my) = _loads(side, force_z_n=force_z_n, moment_y_nm=moment_y_nm)
     try:
         shape = np.broadcast_shapes(shape, tau.shape[:-1])
@@ -709,7 +706,7 @@ def planar_response(side: PlanarSide, torques_nm, force_z_n, moment_y_nm, *, mu_
         raise StaticsError(f"torques_nm of shape {tau.shape} does not broadcast with the batch shape {shape}") from exc
 
     def per_wheel(name, value):
-        return _broadcast(name, _finite_array(name, value, ()), shape + (3,))
+        return _broadcast(name, _real_array(value, name), shape + (3,))
 
     mu_s = per_wheel("mu_static", mu_static)
     mu_d = per_wheel("mu_dynamic", mu_dynamic)
@@ -891,37 +888,6 @@ def _scalar_plans():
 _PLANS, _SPECS, _RANK = _scalar_plans()
 
 
-def _floats(name: str, value, n: int) -> tuple[float, ...]:
-    """``value`` as ``n`` floats (the slow path that names a wrong argument)."""
-    try:
-        out = tuple(float(v) for v in value)
-    except (TypeError, ValueError) as exc:
-        raise StaticsError(f"{name} must be a sequence of {n} numbers; got {value!r}") from exc
-    if len(out) != n:
-        raise StaticsError(f"{name} must hold {n} numbers; got {len(out)}")
-    return out
-
-
-def _per_wheel_floats(name: str, value) -> tuple[float, float, float]:
-    """A scalar or a sequence of 1 or 3 numbers as three floats, one per wheel."""
-    try:
-        v = float(value)
-        return v, v, v
-    except TypeError:
-        pass
-    except ValueError as exc:
-        raise StaticsError(f"{name} must be a number or a sequence of 1 or 3 numbers; got {value!r}") from exc
-    try:
-        seq = tuple(float(x) for x in value)
-    except (TypeError, ValueError) as exc:
-        raise StaticsError(f"{name} must be a number or a sequence of 1 or 3 numbers; got {value!r}") from exc
-    if len(seq) == 1:
-        return seq[0], seq[0], seq[0]
-    if len(seq) != 3:
-        raise StaticsError(f"{name} must be a number or a sequence of 1 or 3 numbers; got {len(seq)} numbers")
-    return seq
-
-
 def _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius_m, torques_nm, force_z_n,
                      moment_y_nm):
     """Check the geometry and loads of :func:`planar_response_one` and return them as 19 floats."""
@@ -944,23 +910,15 @@ def _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius
             raise StaticsError(f"points_m must be three (x, z) pairs; got {points_m!r}") from exc
         if len(rows) != 3:
             raise StaticsError(f"points_m must be three (x, z) pairs; got {len(rows)} rows")
-        named = [(f"points_m[{k}]", _floats(f"points_m[{k}]", row, 2)) for k, row in enumerate(rows)]
-        named += [("angles_rad", _floats("angles_rad", angles_rad, 3)),
-                  ("bogie_pivot_m", _floats("bogie_pivot_m", bogie_pivot_m, 2)),
-                  ("rocker_pivot_m", _floats("rocker_pivot_m", rocker_pivot_m, 2))]
-        for name, value in (("radius_m", radius_m), ("torques_nm", torques_nm), ("force_z_n", force_z_n),
-                            ("moment_y_nm", moment_y_nm)):
-            if name == "torques_nm":
-                named.append((name, _floats(name, value, 3)))
-                continue
-            try:
-                named.append((name, (float(value),)))
-            except (TypeError, ValueError) as exc:
-                raise StaticsError(f"{name} must be a number; got {value!r}") from exc
-        for name, vals in named:
-            if not all(math.isfinite(v) for v in vals):
-                raise StaticsError(f"{name} must be finite; it holds NaN or infinite values")
-        values = tuple(v for _, vals in named for v in vals)
+        named = [_real_tuple(row, f"points_m[{k}]", 2) for k, row in enumerate(rows)]
+        named += [_real_tuple(angles_rad, "angles_rad", 3),
+                  _real_tuple(bogie_pivot_m, "bogie_pivot_m", 2),
+                  _real_tuple(rocker_pivot_m, "rocker_pivot_m", 2),
+                  (_real(radius_m, "radius_m"),),
+                  _real_tuple(torques_nm, "torques_nm", 3),
+                  (_real(force_z_n, "force_z_n"),),
+                  (_real(moment_y_nm, "moment_y_nm"),)]
+        values = tuple(v for vals in named for v in vals)
     if not values[13] > 0.0:
         raise StaticsError(f"radius_m must be > 0; got {values[13]!r}")
     return values
@@ -1019,8 +977,8 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
     (p1x, p1z, p2x, p2z, p3x, p3z, a1, a2, a3, qx, qz, rx, rz, radius, tau1, tau2, tau3, fz, my) = \
         _one_side_inputs(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, radius_m, torques_nm, force_z_n,
                          moment_y_nm)
-    ms1, ms2, ms3 = _per_wheel_floats("mu_static", mu_static)
-    md1, md2, md3 = _per_wheel_floats("mu_dynamic", mu_dynamic)
+    ms1, ms2, ms3 = _per_wheel(mu_static, "mu_static")
+    md1, md2, md3 = _per_wheel(mu_dynamic, "mu_dynamic")
     mu_s = (ms1, ms2, ms3)
     mu_d = (md1, md2, md3)
     if not math.isfinite(ms1 + ms2 + ms3 + md1 + md2 + md3) and not all(map(math.isfinite, mu_s + mu_d)):
@@ -1031,13 +989,12 @@ def planar_response_one(points_m, angles_rad, bogie_pivot_m, rocker_pivot_m, rad
         raise StaticsError("mu_dynamic must not exceed mu_static (kinetic friction is at most static friction)")
     inertia = None
     if wheel_inertia_kgm2 is not None:
-        inertia = _per_wheel_floats("wheel_inertia_kgm2", wheel_inertia_kgm2)
+        inertia = _per_wheel(wheel_inertia_kgm2, "wheel_inertia_kgm2")
         if not all(math.isfinite(v) for v in inertia):
             raise StaticsError("wheel_inertia_kgm2 must be finite")
         if not (inertia[0] > 0.0 and inertia[1] > 0.0 and inertia[2] > 0.0):
             raise StaticsError("wheel_inertia_kgm2 must be > 0")
-    if not (math.isfinite(rtol) and rtol >= 0.0):
-        raise StaticsError(f"rtol must be a finite number >= 0; got {rtol!r}")
+    rtol = _non_negative(rtol, "rtol")
     combo = -1
     if hint is not None:
         try:

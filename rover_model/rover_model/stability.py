@@ -40,6 +40,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import validation
 from .errors import RoverModelError, StaticsError
 
 __all__ = [
@@ -372,7 +373,7 @@ def support_polygon_margin(
     RoverModelError
         If an input has the wrong shape or a non-finite value.
     """
-    flat = _prepare(contact_points_m, _required("com_m", com_m), None, None, up, in_contact, tolerance_m,
+    flat = _prepare(contact_points_m, validation.required(com_m, "com_m"), None, None, up, in_contact, tolerance_m,
                     cyclic_order)
     out = _Outputs(flat, per_edge=("distances",),
                    per_pose=(("margin", float), ("signed", float), ("edge", np.intp), ("inside", bool)))
@@ -464,8 +465,8 @@ def force_angle_stability(
         centre of mass within ``tolerance_m`` of an axis, or a net force
         parallel to an axis with no moment about it.
     """
-    flat = _prepare(contact_points_m, _required("com_m", com_m), _required("force_n", force_n), moment_nm, up,
-                    in_contact, tolerance_m, cyclic_order)
+    flat = _prepare(contact_points_m, validation.required(com_m, "com_m"), validation.required(force_n, "force_n"),
+                    moment_nm, up, in_contact, tolerance_m, cyclic_order)
     out = _Outputs(flat, per_edge=("angles", "weighted"),
                    per_pose=(("min_angle", float), ("angle_edge", np.intp),
                              ("measure", float), ("measure_edge", np.intp)))
@@ -520,8 +521,8 @@ def normalised_margin(value, nominal):
         If ``value`` holds NaN or ``-inf``, ``nominal`` is not finite and
         positive, or the shapes do not broadcast.
     """
-    value_arr = _float_array("value", value)
-    nominal_arr = _float_array("nominal", nominal)
+    value_arr = validation.real_array(value, "value", finite=False)
+    nominal_arr = validation.real_array(nominal, "nominal", finite=False)
     if np.isnan(value_arr).any() or np.isneginf(value_arr).any():
         raise RoverModelError("value must not hold NaN or -inf; finite values and +inf are allowed.")
     if nominal_arr.size == 0 or not np.isfinite(nominal_arr).all() or (nominal_arr <= 0.0).any():
@@ -597,14 +598,14 @@ def thesis_angle_margin(
         If gravity is zero or parallel to an edge, or the centre of mass lies
         on an edge.
     """
-    gravity = _finite_array("gravity_dir", _required("gravity_dir", gravity_dir), (3,))
+    gravity = validation.real_array(validation.required(gravity_dir, "gravity_dir"), "gravity_dir", tail=(3,))
     if up is None and not isinstance(contact_points_m, SupportPolygon):
         up = -gravity
-    flat = _prepare(contact_points_m, _required("com_m", com_m), gravity, None, up, in_contact, tolerance_m,
+    flat = _prepare(contact_points_m, validation.required(com_m, "com_m"), gravity, None, up, in_contact, tolerance_m,
                     cyclic_order)
     with_nominal = nominal_angles_rad is not None
     if with_nominal:
-        nominal = _float_array("nominal_angles_rad", nominal_angles_rad)
+        nominal = validation.real_array(nominal_angles_rad, "nominal_angles_rad", finite=False)
         if nominal.ndim < 1 or nominal.shape[-1] != flat.n:
             raise RoverModelError(f"nominal_angles_rad must have shape (..., {flat.n}); got {nominal.shape}.")
         nominal = _broadcast_to(nominal, flat.batch_shape + (flat.n,), "nominal_angles_rad")
@@ -673,30 +674,6 @@ class _Flat:
             yield slice(start, min(start + step, self.size))
 
 
-def _float_array(name, value):
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise RoverModelError(f"{name} must be an array of real numbers; got {value!r}.") from exc
-
-
-def _required(name, value):
-    if value is None:
-        raise RoverModelError(f"{name} is required; got None.")
-    return value
-
-
-def _finite_array(name, value, trailing):
-    arr = _float_array(name, value)
-    tail = arr.shape[arr.ndim - len(trailing):] if arr.ndim >= len(trailing) else None
-    if tail is None or any(t is not None and s != t for s, t in zip(tail, trailing)):
-        wanted = ", ".join("n" if t is None else str(t) for t in trailing)
-        raise RoverModelError(f"{name} must have shape (..., {wanted}); got {arr.shape}.")
-    if not np.isfinite(arr).all():
-        raise RoverModelError(f"{name} must be finite; it holds NaN or infinite values.")
-    return arr
-
-
 def _broadcast_to(arr, shape, name):
     try:
         return np.broadcast_to(arr, shape)
@@ -705,9 +682,7 @@ def _broadcast_to(arr, shape, name):
 
 
 def _prepare(points, com, force, moment, up, in_contact, tolerance_m, cyclic_order) -> _Flat:
-    if not (isinstance(tolerance_m, (int, float, np.floating, np.integer)) and not isinstance(tolerance_m, bool)
-            and np.isfinite(tolerance_m) and tolerance_m > 0.0):
-        raise RoverModelError(f"tolerance_m must be a finite positive length in metres; got {tolerance_m!r}.")
+    tolerance_m = validation.positive(tolerance_m, "tolerance_m", unit="m")
     polygon = points if isinstance(points, SupportPolygon) else None
     if polygon is not None:
         if up is not None or in_contact is not None or cyclic_order is not None:
@@ -718,13 +693,13 @@ def _prepare(points, com, force, moment, up, in_contact, tolerance_m, cyclic_ord
             up = up.reshape(-1, 3)[0]  # one plane for every pose: keep the cheaper shared basis
     elif up is None:
         up = (0.0, 0.0, 1.0)
-    pts = _finite_array("contact_points_m", points, (None, 3))
+    pts = validation.real_array(points, "contact_points_m", tail=(None, 3))
     n = pts.shape[-2]
     if n < 1:
         raise RoverModelError("contact_points_m must hold at least one contact point.")
-    up_arr = _finite_array("up", up, (3,))
+    up_arr = validation.real_array(up, "up", tail=(3,))
     vectors = {"com_m": com, "force_n": force, "moment_nm": moment}
-    arrays = {name: None if v is None else _finite_array(name, v, (3,)) for name, v in vectors.items()}
+    arrays = {name: None if v is None else validation.real_array(v, name, tail=(3,)) for name, v in vectors.items()}
     if in_contact is None:
         active = np.ones((n,), dtype=bool)
     else:

@@ -5,9 +5,9 @@ float64 array or a tuple of floats), raises the caller's error class (default
 :class:`~rover_model.errors.RoverModelError`) with a sentence naming the argument, what it must be and what it
 got, and returns the converted value.  ``what`` is the argument's name as the caller's user knows it
 (``"RoverGeometry.l1_m"``, ``"--step-m"``, ``"linear acceleration"``); ``unit``, if given, follows the requirement
-in parentheses ("spacing_m must be > 0 (m); got 0.0.").  The sentences keep to a few forms: "must be a real
-number", "must be finite", "must be > 0", "must be in [a, b]", "must have shape (..., 3)", "must be 3 values".
-Booleans are refused wherever a number is asked.
+in parentheses ("spacing_m must be > 0 (m); got 0.0.").  The sentences keep to a few forms: "must be a number",
+"must be finite", "must be > 0", "must be in [a, b]", "must have shape (..., 3)", "must be 3 values".  Booleans
+are refused wherever a number is asked.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ import numpy as np
 
 from rover_model.errors import RoverModelError
 
-__all__ = ["real", "bounded", "positive", "non_negative", "integer", "real_array", "real_vector", "real_tuple",
-           "real_or_sequence"]
+__all__ = ["required", "real", "bounded", "positive", "non_negative", "integer", "real_array", "real_vector",
+           "real_tuple", "real_or_sequence"]
 
 Error = type[Exception]
 
@@ -32,11 +32,11 @@ def _unit(unit: str) -> str:
 def real(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "") -> float:
     """``value`` as a finite float."""
     if isinstance(value, (bool, np.bool_)):
-        raise error(f"{what} must be a real number{_unit(unit)}; got the boolean {value!r}.")
+        raise error(f"{what} must be a real number{_unit(unit)}, not a boolean; got {value!r}.")
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise error(f"{what} must be a real number{_unit(unit)}; got {value!r}.") from None
+        raise error(f"{what} must be a number{_unit(unit)}; got {value!r}.") from None
     if not math.isfinite(out):
         raise error(f"{what} must be finite{_unit(unit)}; got {value!r}.")
     return out
@@ -84,6 +84,13 @@ def integer(value: Any, what: str, *, low: int | None = None, high: int | None =
     return out
 
 
+def required(value: Any, what: str, *, error: Error = RoverModelError) -> Any:
+    """``value`` itself, unless it is None."""
+    if value is None:
+        raise error(f"{what} is required; got None.")
+    return value
+
+
 def _float_array(value: Any, what: str, error: Error, unit: str) -> np.ndarray:
     try:
         return np.asarray(value, dtype=np.float64)
@@ -96,13 +103,16 @@ def real_array(value: Any, what: str, *, shape: tuple[int, ...] | None = None,
                unit: str = "") -> np.ndarray:
     """``value`` as a float64 array (a view when it already is one), finite unless ``finite=False``.
 
-    ``shape`` asks an exact shape, ``tail`` the trailing dimensions (``(3,)`` is ``(..., 3)``).
+    ``shape`` asks an exact shape, ``tail`` the trailing dimensions (``(3,)`` is ``(..., 3)``; ``None`` in it
+    takes any length: ``(None, 3)`` is ``(..., n, 3)``).
     """
     arr = _float_array(value, what, error, unit)
     if shape is not None and arr.shape != tuple(shape):
         raise error(f"{what} must have shape {tuple(shape)}; got shape {arr.shape}.")
-    if tail is not None and (arr.ndim < len(tail) or arr.shape[arr.ndim - len(tail):] != tuple(tail)):
-        raise error(f"{what} must have shape (..., {', '.join(map(str, tail))}); got shape {arr.shape}.")
+    if tail is not None and (arr.ndim < len(tail) or any(
+            t is not None and s != t for s, t in zip(arr.shape[arr.ndim - len(tail):], tail))):
+        wanted = ", ".join("n" if t is None else str(t) for t in tail)
+        raise error(f"{what} must have shape (..., {wanted}); got shape {arr.shape}.")
     if finite and not np.isfinite(arr).all():
         raise error(f"{what} must be finite everywhere{_unit(unit)}; it holds non-finite values (NaN or inf).")
     return arr
