@@ -68,7 +68,6 @@ against shape ``(..., n)``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 

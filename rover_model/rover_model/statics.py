@@ -32,11 +32,11 @@ Wheel order everywhere: rear right, middle right, front right, rear left, middle
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.distribution import (CONSTRAINT_NAMES, motor_power_weights, slip_ratio, torque_distribution,
                                       torque_saturation_ratio)
 from rover_model.errors import StaticsError
@@ -209,14 +209,12 @@ def _posture_arrays(posture):
 
 def _wheel_values(name: str, value, n: int) -> np.ndarray:
     """``value`` broadcast to (n, 6) finite per-wheel values (a scalar, 6 values in wheel order, or (n, 6))."""
+    arr = validation.real_array(value, name, error=StaticsError)
     try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (n, 6))
+        return np.broadcast_to(arr, (n, 6))
     except ValueError:
         raise StaticsError(f"{name} must be a scalar, 6 values (wheel order) or (N, 6); got shape "
                            f"{np.shape(value)}") from None
-    if not np.all(np.isfinite(arr)):
-        raise StaticsError(f"{name} must be finite for every wheel; got {np.asarray(value)!r}")
-    return arr
 
 
 def _per_wheel(name: str, value, n: int) -> np.ndarray:
@@ -229,15 +227,12 @@ def _per_wheel(name: str, value, n: int) -> np.ndarray:
 def _wrench(name: str, value, n: int) -> np.ndarray:
     if value is None:
         return np.zeros((n, 6))
-    arr = np.asarray(value, dtype=float)
+    arr = validation.real_array(value, name, error=StaticsError)
     try:
-        arr = np.broadcast_to(arr, (n, 6))
+        return np.broadcast_to(arr, (n, 6))
     except ValueError:
         raise StaticsError(f"{name} must be 6 numbers (Fx, Fy, Fz, Mx, My, Mz) in the map frame about the body "
                            f"centre, N and N m, or (N, 6); got shape {np.shape(value)}") from None
-    if not np.all(np.isfinite(arr)):
-        raise StaticsError(f"{name} must be finite; got {value!r}")
-    return arr
 
 
 def _frames(arr):
@@ -273,9 +268,7 @@ def side_loads(geometry: RoverGeometry, posture, *, wrench=None,
 
 
 def _side_loads(geometry: RoverGeometry, arr, ext, gravity_m_s2) -> SideLoads:
-    g = float(gravity_m_s2)
-    if not (math.isfinite(g) and g > 0):
-        raise StaticsError(f"gravity_m_s2 must be a finite acceleration > 0 m/s^2; got {gravity_m_s2!r}")
+    g = validation.positive(gravity_m_s2, "gravity_m_s2", error=StaticsError, unit="m/s^2")
     body = arr("body_position_m")
     n = body.shape[0]
     rot = arr("rotation")
@@ -382,9 +375,8 @@ def solve_statics(terrain, geometry: RoverGeometry, posture, *, mu=0.6, objectiv
     n = arr("roll_rad").shape[0]
     ok = np.ones(1, dtype=bool) if single else np.asarray(posture.status) == 0
     mu = _per_wheel("mu", mu, n)
-    tau_sat = float(geometry.max_wheel_torque_nm if max_wheel_torque_nm is None else max_wheel_torque_nm)
-    if not (math.isfinite(tau_sat) and tau_sat > 0):
-        raise StaticsError(f"max_wheel_torque_nm must be a finite torque > 0 N m; got {max_wheel_torque_nm!r}")
+    tau_sat = validation.positive(geometry.max_wheel_torque_nm if max_wheel_torque_nm is None else
+                                  max_wheel_torque_nm, "max_wheel_torque_nm", error=StaticsError, unit="N m")
     motors = FSRL_MOTORS if motors is None else tuple(motors)
     if len(motors) != 6 or not all(isinstance(m, MotorParams) for m in motors):
         raise StaticsError("motors must be six MotorParams in wheel order")
@@ -513,9 +505,7 @@ def path_energy(postures: PostureBatch, statics: StaticsResult, speed_m_s: float
     -------
     (distance_m, energy_j) : tuple of float
     """
-    v = float(speed_m_s)
-    if not (math.isfinite(v) and v > 0):
-        raise StaticsError(f"speed_m_s must be a finite speed > 0 m/s; got {speed_m_s!r}")
+    v = validation.positive(speed_m_s, "speed_m_s", error=StaticsError, unit="m/s")
     if not np.all(statics.feasible):
         bad = int(np.argmin(statics.feasible))
         raise StaticsError(f"pose {bad} of the path has no static equilibrium; the energy is not defined")

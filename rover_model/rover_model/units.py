@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rover_model.errors import RoverModelError
+from rover_model import validation
 
 __all__ = [
     "OUNCE_MASS_KG",
@@ -66,12 +66,7 @@ OZ_IN_PER_RPM_TO_NM_S_PER_RAD: float = OZ_IN_TO_NM / RPM_TO_RAD_S
 
 def _scaled(value: ArrayLike, factor: float, what: str) -> float | np.ndarray:
     """Return ``value * factor`` after checking that ``value`` is finite."""
-    array = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(array)):
-        raise RoverModelError(
-            f"cannot convert a non-finite {what}; every value must be a finite real number"
-        )
-    result = array * factor
+    result = validation.real_array(value, what) * factor
     if result.ndim == 0:
         return float(result)
     return result
