@@ -1377,7 +1377,7 @@ def _read_npz(path: Path):
                     "spacing_m, origin_m and optionally name."
                 )
             heights = _float_grid(data["heights_m"], path)
-            spacing = _as_float(np.asarray(data["spacing_m"]).reshape(-1)[0], "spacing_m in the file")
+            spacing = _as_float(np.asarray(data["spacing_m"]).reshape(-1)[0], "spacing_m in the file", text=True)
             origin = None
             if "origin_m" in keys:
                 o = np.asarray(data["origin_m"], dtype=np.float64).reshape(-1)
@@ -1435,11 +1435,11 @@ def _read_csv(path: Path):
                         "'# spacing_m=<m> origin_x_m=<m> origin_y_m=<m>'."
                     )
                 if key == "spacing_m":
-                    spacing = _as_float(value, f"spacing_m in {str(path)!r}")
+                    spacing = _as_float(value, f"spacing_m in {str(path)!r}", text=True)
                 elif key == "origin_x_m":
-                    origin_x = _as_float(value, f"origin_x_m in {str(path)!r}")
+                    origin_x = _as_float(value, f"origin_x_m in {str(path)!r}", text=True)
                 elif key == "origin_y_m":
-                    origin_y = _as_float(value, f"origin_y_m in {str(path)!r}")
+                    origin_y = _as_float(value, f"origin_y_m in {str(path)!r}", text=True)
                 else:
                     raise TerrainError(
                         f"{str(path)!r} line {line_no}: unknown header key {key!r}; allowed are spacing_m, "
@@ -1509,7 +1509,7 @@ def _read_yaml(path: Path):
         heights = heights.reshape(len(values), -1) if values else np.zeros((0, 0))
     spacing = None
     if doc.get("spacing_m") is not None:
-        spacing = _as_float(doc["spacing_m"], f"spacing_m in {str(path)!r}")
+        spacing = _as_float(doc["spacing_m"], f"spacing_m in {str(path)!r}", text=True)
     origin = None
     if doc.get("origin_m") is not None:
         origin = _validated_origin(doc["origin_m"])

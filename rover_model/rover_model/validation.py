@@ -7,11 +7,12 @@ got, and returns the converted value.  ``what`` is the argument's name as the ca
 (``"RoverGeometry.l1_m"``, ``"--step-m"``, ``"linear acceleration"``); ``unit``, if given, follows the requirement
 in parentheses ("spacing_m must be > 0 (m); got 0.0.").  The sentences keep to a few forms: "must be a number",
 "must be finite", "must be > 0", "must be in [a, b]", "must have shape (..., 3)", "must be 3 values".  Booleans
-are refused wherever a number is asked.
+and text are refused wherever a number is asked (:func:`argument` parses command-line text).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 from typing import Any
 
@@ -20,7 +21,7 @@ import numpy as np
 from rover_model.errors import RoverModelError
 
 __all__ = ["required", "real", "bounded", "positive", "non_negative", "integer", "real_array", "real_vector",
-           "real_tuple", "real_or_sequence"]
+           "real_tuple", "real_or_sequence", "argument"]
 
 Error = type[Exception]
 
@@ -29,11 +30,13 @@ def _unit(unit: str) -> str:
     return f" ({unit})" if unit else ""
 
 
-def real(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "") -> float:
-    """``value`` as a finite float."""
+def real(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "", text: bool = False) -> float:
+    """``value`` (a number, not a boolean; a numeric string too if ``text``, as read from a file) as a finite float."""
     if isinstance(value, (bool, np.bool_)):
         raise error(f"{what} must be a real number{_unit(unit)}, not a boolean; got {value!r}.")
     try:
+        if isinstance(value, (str, bytes)) and not text:
+            raise TypeError
         out = float(value)
     except (TypeError, ValueError):
         raise error(f"{what} must be a number{_unit(unit)}; got {value!r}.") from None
@@ -46,17 +49,25 @@ def bounded(value: Any, what: str, *, low: float | None = None, high: float | No
             high_open: bool = False, error: Error = RoverModelError, unit: str = "") -> float:
     """``value`` as a finite float within the bounds given (each closed unless said open)."""
     out = real(value, what, error=error, unit=unit)
-    below = low is not None and (out < low or (low_open and out == low))
-    above = high is not None and (out > high or (high_open and out == high))
-    if below or above:
-        if low is not None and high is not None:
-            need = f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
-        elif low is not None:
-            need = f"{'>' if low_open else '>='} {low}"
-        else:
-            need = f"{'<' if high_open else '<='} {high}"
-        raise error(f"{what} must be {need}{_unit(unit)}; got {value!r}.")
+    if not _within(out, low, high, low_open, high_open):
+        raise error(f"{what} must be {_bounds(low, high, low_open, high_open)}{_unit(unit)}; got {value!r}.")
     return out
+
+
+def _within(value: float, low, high, low_open: bool, high_open: bool) -> bool:
+    return not ((low is not None and (value < low or (low_open and value == low)))
+                or (high is not None and (value > high or (high_open and value == high))))
+
+
+def _bounds(low, high, low_open: bool, high_open: bool) -> str:
+    """The bounds in words: ``"> 0"``, ``">= 1"``, ``"in (0.001, 1.0]"`` (empty without bounds)."""
+    if low is not None and high is not None:
+        return f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+    if low is not None:
+        return f"{'>' if low_open else '>='} {low}"
+    if high is not None:
+        return f"{'<' if high_open else '<='} {high}"
+    return ""
 
 
 def positive(value: Any, what: str, *, error: Error = RoverModelError, unit: str = "") -> float:
@@ -89,6 +100,30 @@ def required(value: Any, what: str, *, error: Error = RoverModelError) -> Any:
     if value is None:
         raise error(f"{what} is required; got None.")
     return value
+
+
+def argument(kind: type = float, *, low: float | None = None, high: float | None = None, low_open: bool = False,
+             high_open: bool = False):
+    """An argparse ``type``: the text as a finite ``float`` (or an ``int``, ``kind=int``) within the bounds given.
+
+    It raises :class:`argparse.ArgumentTypeError` ("expected a number > 0, got '-1'"), which argparse reports
+    with the option's name.
+    """
+    noun = "whole number" if kind is int else "number"
+    need = _bounds(low, high, low_open, high_open)
+    expected = f"expected a {noun} {need}".rstrip()
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{expected}, got {text!r}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"expected a finite {noun}, got {text!r}")
+        if not _within(value, low, high, low_open, high_open):
+            raise argparse.ArgumentTypeError(f"{expected}, got {text!r}")
+        return value
+    return parse
 
 
 def _float_array(value: Any, what: str, error: Error, unit: str) -> np.ndarray:

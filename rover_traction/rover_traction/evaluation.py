@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import GeometryError, RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import WHEEL_NAMES
@@ -87,14 +88,6 @@ class EvaluationError(RoverModelError):
 
 # --- statistics ---------------------------------------------------------------
 
-def _check_count(value: Any, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise EvaluationError(f"{what} must be an integer count, got {value!r}")
-    if value < 0:
-        raise EvaluationError(f"{what} must be >= 0, got {value}")
-    return int(value)
-
-
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion.
 
@@ -129,16 +122,14 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         If a count is not a non-negative integer, ``n`` is 0, ``successes > n``
         or ``confidence`` is not strictly between 0 and 1.
     """
-    successes = _check_count(successes, "successes")
-    n = _check_count(n, "n")
+    successes = validation.integer(successes, "successes", low=0, error=EvaluationError)
+    n = validation.integer(n, "n", low=0, error=EvaluationError)
     if n == 0:
         raise EvaluationError("the Wilson interval needs n >= 1 trials, got n = 0")
     if successes > n:
         raise EvaluationError(f"successes must be <= n, got {successes} successes in {n} trials")
-    if isinstance(confidence, bool) or not isinstance(confidence, (int, float, np.integer, np.floating)):
-        raise EvaluationError(f"confidence must be a real number in (0, 1), got {confidence!r}")
-    if not (math.isfinite(confidence) and 0.0 < confidence < 1.0):
-        raise EvaluationError(f"confidence must be strictly between 0 and 1, got {confidence!r}")
+    confidence = validation.bounded(confidence, "confidence", low=0, high=1, low_open=True, high_open=True,
+                                    error=EvaluationError)
     z = statistics.NormalDist().inv_cdf(0.5 + confidence / 2.0)
     p = successes / n
     z2n = z * z / n
@@ -738,45 +729,11 @@ def run_job(job: EvaluationJob) -> JobResult:
 
 # --- command line -------------------------------------------------------------
 
-def _whole_number(minimum: int):
-    """An argparse type: a whole number >= ``minimum``."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {value}")
-        return value
-    return parse
-
-
-_positive_int = _whole_number(1)
-_seed = _whole_number(0)
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _finite(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = _finite(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
+_positive_int = validation.argument(int, low=1)
+_seed = validation.argument(int, low=0)
+_finite = validation.argument(float)
+_positive = validation.argument(float, low=0, low_open=True)
+_non_negative = validation.argument(float, low=0)
 
 
 #: ``--custom-*`` option destinations and the :class:`Task` fields they set.

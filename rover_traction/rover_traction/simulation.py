@@ -53,7 +53,7 @@ import numpy as np
 
 from rover_model.errors import RoverModelError
 from rover_model.geometry import RoverGeometry
-from rover_model import planar
+from rover_model import planar, validation
 from rover_model.kinematics import quaternion_xyzw, solve_posture_batch
 from rover_model.planar import CONSISTENCY_RTOL, PlanarSide, WheelState, planar_response
 from rover_model.stability import stability_margin
@@ -749,12 +749,9 @@ class RoverSimulator:
                  path_step_m: float = 0.002, hold_start: bool = True) -> None:
         if isinstance(n_trials, bool) or int(n_trials) != n_trials or int(n_trials) < 1:
             raise RoverModelError(f"n_trials must be a whole number >= 1; got {n_trials!r}")
-        if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
-            raise RoverModelError(f"control_rate_hz must be > 0 Hz; got {control_rate_hz!r}")
-        if not (math.isfinite(path_step_m) and 0 < path_step_m <= 0.05):
-            raise RoverModelError(f"path_step_m must be in (0, 0.05] m; got {path_step_m!r}")
-        if not (math.isfinite(sensors.tach_rate_hz) and sensors.tach_rate_hz > 0):
-            raise RoverModelError(f"SensorParams.tach_rate_hz must be > 0 Hz; got {sensors.tach_rate_hz!r}")
+        validation.positive(control_rate_hz, "control_rate_hz", unit="Hz")
+        validation.bounded(path_step_m, "path_step_m", low=0, high=0.05, low_open=True, unit="m")
+        validation.positive(sensors.tach_rate_hz, "SensorParams.tach_rate_hz", unit="Hz")
         self.task = task
         self.n_trials = int(n_trials)
         self.seed = int(seed)

@@ -70,14 +70,11 @@ class Task:
     def __post_init__(self) -> None:
         for name in ("goal_distance_m", "time_limit_s", "mu_static", "mu_dynamic", "gravity_m_s2", "stall_time_s",
                      "slide_back_m"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value > 0):
-                raise RoverModelError(f"Task.{name} must be a finite number > 0; got {value!r}")
+            validation.positive(getattr(self, name), f"Task.{name}")
         if self.mu_dynamic > self.mu_static:
             raise RoverModelError(f"Task.mu_dynamic ({self.mu_dynamic}) must not exceed mu_static ({self.mu_static})")
         for name in ("start_x_m", "start_y_m", "heading_rad", "desired_wheel_speed_rad_s"):
-            if not math.isfinite(float(getattr(self, name))):
-                raise RoverModelError(f"Task.{name} must be finite")
+            validation.real(getattr(self, name), f"Task.{name}")
         if len(self.motors) != 6 or not all(isinstance(m, MotorParams) for m in self.motors):
             raise RoverModelError("Task.motors must be six MotorParams in wheel order")
 
@@ -203,8 +200,7 @@ def friction_requirement(task: Task, *, spacing_m: float = 0.005, contact: str =
     from rover_model.kinematics import solve_posture_batch
     from rover_model.statics import solve_statics
 
-    if not (math.isfinite(spacing_m) and spacing_m > 0):
-        raise RoverModelError(f"spacing_m must be > 0 m; got {spacing_m!r}")
+    spacing_m = validation.positive(spacing_m, "spacing_m", unit="m")
     d = np.arange(0.0, task.goal_distance_m + 0.5 * spacing_m, spacing_m)
     c, s = math.cos(task.heading_rad), math.sin(task.heading_rad)
     batch = solve_posture_batch(task.terrain, task.geometry, task.start_x_m + d * c, task.start_y_m + d * s,
