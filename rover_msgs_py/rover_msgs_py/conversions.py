@@ -40,6 +40,7 @@ import array
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -51,6 +52,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from rover_model import validation
 from rover_model.errors import TerrainError
 from rover_model.kinematics import Posture
 from rover_model.terrain import Terrain
@@ -87,19 +89,9 @@ _JOINT_FIELDS = ("position", "velocity", "effort")
 
 
 # ------------------------------------------------------------------------------------------------------- helpers
-def _finite_vector(values: Any, n: int, what: str, unit: str) -> np.ndarray:
-    """``values`` as a float64 array of shape (n,), finite, else MessageError."""
-    try:
-        arr = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise MessageError(f"{what} must be {n} real numbers ({unit}); got {values!r}.") from exc
-    if arr.shape != (n,):
-        raise MessageError(f"{what} must be {n} values ({unit}) in wheel/joint order; got shape {arr.shape}.")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise MessageError(f"{what} must be finite; element {i} is {arr[i]!r} ({unit}).")
-    return arr
+# The argument checks, raising MessageError.
+_vector = partial(validation.real_vector, error=MessageError)
+_scalar = partial(validation.real, error=MessageError)
 
 
 def _doubles(values: np.ndarray) -> array.array:
@@ -109,16 +101,6 @@ def _doubles(values: np.ndarray) -> array.array:
     check of a list (about 1 us a value), which the values passed here have had already.
     """
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
-
-
-def _finite_scalar(value: Any, what: str, unit: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise MessageError(f"{what} must be a real number ({unit}); got {value!r}.") from exc
-    if not math.isfinite(out):
-        raise MessageError(f"{what} must be finite ({unit}); got {out!r}.")
-    return out
 
 
 def _stamp(stamp: Any) -> Time:
@@ -161,7 +143,7 @@ def stamp_from_seconds(time_s: float) -> Time:
     MessageError
         For a negative, non-finite or too large time.
     """
-    t = _finite_scalar(time_s, "a stamp", "s")
+    t = _scalar(time_s, "a stamp", unit="s")
     if not 0.0 <= t < _INT32_MAX:
         raise MessageError(f"a stamp must lie in [0, 2**31 - 1) s; got {t!r} s.")
     sec = math.floor(t)
@@ -369,8 +351,8 @@ def posture_to_pose_stamped(posture: Posture, stamp: Any, frame_id: str = MAP_FR
     -------
     geometry_msgs.msg.PoseStamped
     """
-    position = _finite_vector(posture.body_position_m, 3, "the body position", "m")
-    q = _finite_vector(posture.quaternion_xyzw, 4, "the body quaternion (x, y, z, w)", "1")
+    position = _vector(posture.body_position_m, "the body position", 3, unit="m")
+    q = _vector(posture.quaternion_xyzw, "the body quaternion (x, y, z, w)", 4, unit="1")
     msg = PoseStamped()
     msg.header.stamp = _stamp(stamp)
     msg.header.frame_id = frame_id
@@ -402,8 +384,8 @@ def pose_stamped_to_arrays(msg: PoseStamped, *, frame_id: str | None = MAP_FRAME
     """
     _check_frame(msg.header, frame_id, "the pose")
     p, o = msg.pose.position, msg.pose.orientation
-    position = _finite_vector([p.x, p.y, p.z], 3, "the pose position", "m")
-    q = _finite_vector([o.x, o.y, o.z, o.w], 4, "the pose quaternion (x, y, z, w)", "1")
+    position = _vector([p.x, p.y, p.z], "the pose position", 3, unit="m")
+    q = _vector([o.x, o.y, o.z, o.w], "the pose quaternion (x, y, z, w)", 4, unit="1")
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > _QUATERNION_NORM_TOL:
         raise MessageError(
@@ -435,7 +417,7 @@ def posture_to_joint_state(posture: Posture, stamp: Any) -> JointState:
         ``name`` = ``SUSPENSION_JOINTS``, ``position`` = ``posture.suspension_angles_rad`` (rad); no velocity
         or effort.
     """
-    angles = _finite_vector(posture.suspension_angles_rad, N_SUSPENSION_JOINTS, "the suspension angles", "rad")
+    angles = _vector(posture.suspension_angles_rad, "the suspension angles", N_SUSPENSION_JOINTS, unit="rad")
     return _joint_state(SUSPENSION_JOINTS, stamp, angles)
 
 
@@ -454,9 +436,9 @@ def wheel_joint_state(positions_rad: Any, velocities_rad_s: Any, efforts_nm: Any
         ``name`` = ``WHEEL_JOINTS``.
     """
     return _joint_state(WHEEL_JOINTS, stamp,
-                        _finite_vector(positions_rad, N_WHEELS, "the wheel positions", "rad"),
-                        _finite_vector(velocities_rad_s, N_WHEELS, "the wheel velocities", "rad/s"),
-                        _finite_vector(efforts_nm, N_WHEELS, "the wheel efforts", "N m"))
+                        _vector(positions_rad, "the wheel positions", N_WHEELS, unit="rad"),
+                        _vector(velocities_rad_s, "the wheel velocities", N_WHEELS, unit="rad/s"),
+                        _vector(efforts_nm, "the wheel efforts", N_WHEELS, unit="N m"))
 
 
 def rover_joint_state(positions_rad: Any, velocities_rad_s: Any, efforts_nm: Any, suspension_angles_rad: Any,
@@ -477,11 +459,11 @@ def rover_joint_state(positions_rad: Any, velocities_rad_s: Any, efforts_nm: Any
     unknown = np.full(N_SUSPENSION_JOINTS, np.nan)
     return _joint_state(
         WHEEL_JOINTS + SUSPENSION_JOINTS, stamp,
-        np.concatenate([_finite_vector(positions_rad, N_WHEELS, "the wheel positions", "rad"),
-                        _finite_vector(suspension_angles_rad, N_SUSPENSION_JOINTS, "the suspension angles",
-                                       "rad")]),
-        np.concatenate([_finite_vector(velocities_rad_s, N_WHEELS, "the wheel velocities", "rad/s"), unknown]),
-        np.concatenate([_finite_vector(efforts_nm, N_WHEELS, "the wheel efforts", "N m"), unknown]))
+        np.concatenate([_vector(positions_rad, "the wheel positions", N_WHEELS, unit="rad"),
+                        _vector(suspension_angles_rad, "the suspension angles", N_SUSPENSION_JOINTS,
+                                unit="rad")]),
+        np.concatenate([_vector(velocities_rad_s, "the wheel velocities", N_WHEELS, unit="rad/s"), unknown]),
+        np.concatenate([_vector(efforts_nm, "the wheel efforts", N_WHEELS, unit="N m"), unknown]))
 
 
 def joint_values(msg: JointState, joints: Sequence[str], field: str) -> np.ndarray:
@@ -566,7 +548,7 @@ def wheel_array_message(values: Any, what: str = "wheel values", unit: str = "")
     what, unit : str, optional
         Used in error messages.
     """
-    data = _finite_vector(values, N_WHEELS, what, unit or "1")
+    data = _vector(values, what, N_WHEELS, unit=unit or "1")
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label="wheel", size=N_WHEELS, stride=N_WHEELS)]
     msg.layout.data_offset = 0
@@ -592,7 +574,7 @@ def wheel_array_values(msg: Float64MultiArray, what: str = "wheel values", unit:
         raise MessageError(
             f"{what}: exactly {N_WHEELS} values in wheel order ({', '.join(WHEEL_JOINTS)}) are required; got "
             f"{data.size}.")
-    return _finite_vector(data, N_WHEELS, what, unit or "1")
+    return _vector(data, what, N_WHEELS, unit=unit or "1")
 
 
 def torques_to_command(torques_nm: Any) -> Float64MultiArray:
@@ -619,8 +601,8 @@ def message_to_slip(msg: Float64MultiArray) -> np.ndarray:
 def velocity_to_twist(speed_m_s: float, yaw_rate_rad_s: float) -> Twist:
     """A ``/cmd_vel`` twist: ``linear.x`` forward speed (m/s), ``angular.z`` yaw rate (rad/s), others zero."""
     msg = Twist()
-    msg.linear.x = _finite_scalar(speed_m_s, "the speed", "m/s")
-    msg.angular.z = _finite_scalar(yaw_rate_rad_s, "the yaw rate", "rad/s")
+    msg.linear.x = _scalar(speed_m_s, "the speed", unit="m/s")
+    msg.angular.z = _scalar(yaw_rate_rad_s, "the yaw rate", unit="rad/s")
     return msg
 
 
@@ -632,8 +614,8 @@ def twist_to_velocity(msg: Twist) -> tuple[float, float]:
     MessageError
         If either is not finite.
     """
-    return (_finite_scalar(msg.linear.x, "the twist's linear.x", "m/s"),
-            _finite_scalar(msg.angular.z, "the twist's angular.z", "rad/s"))
+    return (_scalar(msg.linear.x, "the twist's linear.x", unit="m/s"),
+            _scalar(msg.angular.z, "the twist's angular.z", unit="rad/s"))
 
 
 # ------------------------------------------------------------------------------------------------------ contacts
@@ -679,20 +661,20 @@ def contact_wrench(wheel: int | str, normal_force_n: float, traction_force_n: fl
     msg = WrenchStamped()
     msg.header.stamp = _stamp(stamp)
     msg.header.frame_id = contact_frame_id(index) if frame_id is None else frame_id
-    msg.wrench.force.z = _finite_scalar(normal_force_n, "the normal force", "N")
-    msg.wrench.force.x = _finite_scalar(traction_force_n, "the traction force", "N")
-    msg.wrench.force.y = _finite_scalar(lateral_force_n, "the lateral force", "N")
-    msg.wrench.torque.y = _finite_scalar(drive_torque_nm, "the drive torque", "N m")
+    msg.wrench.force.z = _scalar(normal_force_n, "the normal force", unit="N")
+    msg.wrench.force.x = _scalar(traction_force_n, "the traction force", unit="N")
+    msg.wrench.force.y = _scalar(lateral_force_n, "the lateral force", unit="N")
+    msg.wrench.torque.y = _scalar(drive_torque_nm, "the drive torque", unit="N m")
     return msg
 
 
 def wrench_to_contact(msg: WrenchStamped) -> WheelContact:
     """The :class:`WheelContact` of a contact wrench; MessageError if a component read is not finite."""
     w = msg.wrench
-    return WheelContact(normal_force_n=_finite_scalar(w.force.z, "the wrench's force.z", "N"),
-                        traction_force_n=_finite_scalar(w.force.x, "the wrench's force.x", "N"),
-                        lateral_force_n=_finite_scalar(w.force.y, "the wrench's force.y", "N"),
-                        drive_torque_nm=_finite_scalar(w.torque.y, "the wrench's torque.y", "N m"))
+    return WheelContact(normal_force_n=_scalar(w.force.z, "the wrench's force.z", unit="N"),
+                        traction_force_n=_scalar(w.force.x, "the wrench's force.x", unit="N"),
+                        lateral_force_n=_scalar(w.force.y, "the wrench's force.y", unit="N"),
+                        drive_torque_nm=_scalar(w.torque.y, "the wrench's torque.y", unit="N m"))
 
 
 # --------------------------------------------------------------------------------------------------- diagnostics
@@ -788,7 +770,7 @@ def worst_level(levels: Iterable[Any]) -> bytes:
 
 def _unit_quaternion(values: Any, what: str) -> np.ndarray:
     """``values`` as a finite (x, y, z, w) quaternion of norm within 1e-3 of 1, renormalised; else MessageError."""
-    q = _finite_vector(values, 4, what + " (x, y, z, w)", "1")
+    q = _vector(values, what + " (x, y, z, w)", 4, unit="1")
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > _QUATERNION_NORM_TOL:
         raise MessageError(
@@ -819,7 +801,7 @@ def _covariance(values: Any, n: int, what: str) -> np.ndarray:
 
 
 def _vector3(msg_vector: Any, what: str, unit: str) -> np.ndarray:
-    return _finite_vector([msg_vector.x, msg_vector.y, msg_vector.z], 3, what, unit)
+    return _vector([msg_vector.x, msg_vector.y, msg_vector.z], what, 3, unit=unit)
 
 
 def odometry_message(position_m: Any, orientation_xyzw: Any, linear_velocity_m_s: Any, angular_velocity_rad_s: Any,
@@ -855,10 +837,10 @@ def odometry_message(position_m: Any, orientation_xyzw: Any, linear_velocity_m_s
     MessageError
         For a wrong shape, a non-finite value or a quaternion that is not of unit norm.
     """
-    position = _finite_vector(position_m, 3, "the odometry position", "m")
+    position = _vector(position_m, "the odometry position", 3, unit="m")
     q = _unit_quaternion(orientation_xyzw, "the odometry orientation")
-    linear = _finite_vector(linear_velocity_m_s, 3, "the odometry linear velocity", "m/s")
-    angular = _finite_vector(angular_velocity_rad_s, 3, "the odometry angular velocity", "rad/s")
+    linear = _vector(linear_velocity_m_s, "the odometry linear velocity", 3, unit="m/s")
+    angular = _vector(angular_velocity_rad_s, "the odometry angular velocity", 3, unit="rad/s")
     msg = Odometry()
     msg.header.stamp = _stamp(stamp)
     msg.header.frame_id = frame_id
@@ -947,7 +929,7 @@ def imu_message(linear_acceleration_m_s2: Any, stamp: Any, angular_velocity_rad_
         For a wrong shape, a non-finite value, a quaternion that is not of unit norm, or a covariance given for a
         quantity that is not.
     """
-    acceleration = _finite_vector(linear_acceleration_m_s2, 3, "the linear acceleration", "m/s^2")
+    acceleration = _vector(linear_acceleration_m_s2, "the linear acceleration", 3, unit="m/s^2")
     msg = Imu()
     msg.header.stamp = _stamp(stamp)
     msg.header.frame_id = frame_id
@@ -969,7 +951,7 @@ def imu_message(linear_acceleration_m_s2: Any, stamp: Any, angular_velocity_rad_
             q = _unit_quaternion(value, "the IMU orientation")
             msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
         else:
-            w = _finite_vector(value, 3, "the angular velocity", "rad/s")
+            w = _vector(value, "the angular velocity", 3, unit="rad/s")
             msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in w)
         setattr(msg, field + "_covariance", _covariance(covariance, 3, f"the {what} covariance"))
     return msg

@@ -56,6 +56,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from rover_model import validation
 from rover_model.geometry import RoverGeometry
 from rover_model.kinematics import Posture, quaternion_xyzw
 from rover_model.terrain import Terrain
@@ -150,23 +151,6 @@ def _line_list(ns: str, marker_id: int, segments: np.ndarray, width_m: float, rg
     return m
 
 
-def _finite_wheels(values: Any, what: str, unit: str) -> np.ndarray:
-    arr = np.asarray(values, dtype=np.float64)
-    if arr.shape != (N_WHEELS,) or not np.all(np.isfinite(arr)):
-        raise MessageError(f"{what} must be {N_WHEELS} finite values ({unit}) in wheel order; got {values!r}.")
-    return arr
-
-
-def _positive(value: Any, what: str, unit: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise MessageError(f"{what} must be a number > 0 ({unit}); got {value!r}.") from exc
-    if not (math.isfinite(out) and out > 0.0):
-        raise MessageError(f"{what} must be a finite number > 0 ({unit}); got {value!r}.")
-    return out
-
-
 def level_color(level: Any) -> ColorRGBA:
     """Colour of a diagnostic level: OK green, WARN amber, ERROR red, STALE light grey; None dark grey.
 
@@ -245,7 +229,8 @@ def rover_markers(geometry: RoverGeometry, posture: Posture, stamp: Any, *, norm
         non-finite positions.
     """
     t = _stamp(stamp)
-    scale = _positive(force_arrow_scale_m_per_n, "force_arrow_scale_m_per_n", "m/N")
+    scale = validation.positive(force_arrow_scale_m_per_n, "force_arrow_scale_m_per_n", error=MessageError,
+                                unit="m/N")
     pivots = np.asarray(posture.pivot_positions_m, dtype=np.float64)
     centers = np.asarray(posture.wheel_centers_m, dtype=np.float64)
     contacts = np.asarray(posture.contact_points_m, dtype=np.float64)
@@ -294,7 +279,8 @@ def rover_markers(geometry: RoverGeometry, posture: Posture, stamp: Any, *, norm
     for ns, forces, direction, rgba, what in (
             (NORMAL_FORCES_NS, normal_forces_n, normal, _NORMAL_COLOR, "the normal forces"),
             (TRACTION_FORCES_NS, traction_forces_n, tangent, _TRACTION_COLOR, "the traction forces")):
-        values = np.zeros(N_WHEELS) if forces is None else _finite_wheels(forces, what, "N")
+        values = (np.zeros(N_WHEELS) if forces is None
+                  else validation.real_vector(forces, what, N_WHEELS, error=MessageError, unit="N"))
         for i in range(N_WHEELS):
             out.append(_arrow(ns, i, contacts[i], scale * values[i] * direction[i], shaft, rgba, t, frame_id))
     return MarkerArray(markers=out)
