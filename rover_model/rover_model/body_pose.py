@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import OffMapError, PostureError, RoverModelError
 from rover_model.geometry import RoverGeometry
 from rover_model.kinematics import Posture, solve_posture, solve_posture_batch
@@ -126,8 +127,7 @@ def solve_posture_at_body(terrain: Terrain, geometry: RoverGeometry, body_x_m: f
         :data:`BODY_ACCEPT_M` of the asked position.
     """
     for name, value in (("body_x_m", body_x_m), ("body_y_m", body_y_m), ("yaw_rad", yaw_rad)):
-        if not math.isfinite(float(value)):
-            raise PostureError(f"{name} must be finite; got {value!r}.")
+        validation.real(value, name, error=PostureError)
     target = np.array([float(body_x_m), float(body_y_m)])
     yaw = float(yaw_rad)
     rot = heading_rotation(yaw)

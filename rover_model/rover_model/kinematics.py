@@ -61,6 +61,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import OffMapError, PostureError
 from rover_model.geometry import RoverGeometry
 from rover_model.terrain import Terrain
@@ -876,8 +877,7 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
     if int(chunk_size) < 1:
         raise PostureError(f"chunk_size must be a whole number >= 1; got {chunk_size!r}")
     chunk_size = int(chunk_size)
-    if not (math.isfinite(tolerance_m) and tolerance_m > 0):
-        raise PostureError(f"tolerance_m must be a finite length > 0 m; got {tolerance_m!r}")
+    tolerance_m = validation.positive(tolerance_m, "tolerance_m", error=PostureError, unit="m")
     x, y, yaw = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x_m, y_m, yaw_rad)))
     x, y, yaw = (np.ascontiguousarray(v.ravel()) for v in (x, y, yaw))
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(yaw))):
@@ -940,8 +940,7 @@ def solve_posture(terrain: Terrain, geometry: RoverGeometry, x_m: float, y_m: fl
         If no posture touches the ground with all six wheels within the linkage's range.
     """
     for name, value in (("x_m", x_m), ("y_m", y_m), ("yaw_rad", yaw_rad)):
-        if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(float(value)):
-            raise PostureError(f"{name} must be a finite number; got {value!r}")
+        validation.real(value, name, error=PostureError)
     batch = solve_posture_batch(terrain, geometry, [x_m], [y_m], [yaw_rad], contact=contact,
                                 tolerance_m=tolerance_m, max_iterations=max_iterations)
     status = PostureStatus(int(batch.status[0]))

@@ -422,8 +422,7 @@ def affine_solution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *,
         For a singular configuration when raising (see ``raise_on_singular``), naming which one; for
         non-finite or non-broadcasting loads; for a negative or non-finite ``singular_rtol``.
     """
-    if not (np.isfinite(singular_rtol) and singular_rtol >= 0.0):
-        raise StaticsError(f"singular_rtol must be a finite number >= 0; got {singular_rtol!r}")
+    singular_rtol = _non_negative(singular_rtol, "singular_rtol")
     a, b = equilibrium_matrices(side, force_x_n, force_z_n, moment_y_nm)
     shape = b.shape[:-1]
     g = _Lever(side, shape)

@@ -36,7 +36,6 @@ set, discovery is kept to this machine (``LOCALHOST``).
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
@@ -49,6 +48,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
 
 from rover_model import terrain as terrain_mod
+from rover_model import validation
 from rover_model.courses import COURSE_NAMES, course
 from rover_model.errors import RoverModelError
 from rover_model.geometry import preset
@@ -159,17 +159,11 @@ def load_terrain(source: str, spacing_m: float, seed: int = 0) -> Terrain:
 
 
 def _spacing(spacing_m: float) -> float:
-    h = float(spacing_m)
-    if not (math.isfinite(h) and SPACING_MIN_M < h <= SPACING_MAX_M):
-        raise RoverModelError(
-            f"spacing_m must be a grid spacing in ({SPACING_MIN_M}, {SPACING_MAX_M}] m; got {spacing_m!r}.")
-    return h
+    return validation.bounded(spacing_m, "spacing_m", low=SPACING_MIN_M, high=SPACING_MAX_M, low_open=True, unit="m")
 
 
 def _seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= _SEED_MAX:
-        raise RoverModelError(f"seed must be an integer in 0..{_SEED_MAX}; got {seed!r}.")
-    return seed
+    return validation.integer(seed, "seed", low=0, high=_SEED_MAX)
 
 
 def _existing_file(source: str) -> Path:
