@@ -161,7 +161,7 @@ def real_vector(value: Any, what: str, n: int, *, error: Error = RoverModelError
     bad = ~np.isfinite(arr)
     if bad.any():
         i = int(np.argmax(bad))
-        raise error(f"{what} must be finite{_unit(unit)}; element {i} is {arr[i]!r}.")
+        raise error(f"{what} must be finite{_unit(unit)}; element {i} is {float(arr[i])!r}.")
     return arr
 
 
