@@ -118,8 +118,11 @@ class Course:
     """A named course's recipe; subclasses give its terrain, its extent and its obstacle (if any)."""
 
     def extent_m(self, geometry: RoverGeometry) -> tuple[float, float]:
-        """The map's extent asked of the grid (along x, along y), m, before rounding up to whole cells."""
-        raise NotImplementedError
+        """The map's extent asked of the grid (along x, along y), m, before rounding up to whole cells.
+
+        By default the course's ``length_m`` on a map ``max(1 m, 4 x track width)`` wide.
+        """
+        return self.length_m, _map_width_m(geometry)
 
     def terrain(self, geometry: RoverGeometry, spacing_m: float, seed: int = 0) -> Terrain:
         """The course's terrain for ``geometry`` at ``spacing_m`` (``seed`` for random courses)."""
@@ -165,9 +168,6 @@ class FlatCourse(Course):
 
     length_m: float
 
-    def extent_m(self, geometry):
-        return self.length_m, _map_width_m(geometry)
-
     def terrain(self, geometry, spacing_m, seed=0):
         return terrain_mod.flat(self.length_m, _map_width_m(geometry), spacing_m=spacing_m)
 
@@ -183,9 +183,6 @@ class SlopeCourse(Course):
     length_m: float
     azimuth_rad: float = 0.0
 
-    def extent_m(self, geometry):
-        return self.length_m, _map_width_m(geometry)
-
     def terrain(self, geometry, spacing_m, seed=0):
         return terrain_mod.slope(self.angle_rad, azimuth_rad=self.azimuth_rad, length_m=self.length_m,
                                  width_m=_map_width_m(geometry), spacing_m=spacing_m)
@@ -198,7 +195,7 @@ class SlopeCourse(Course):
 
 @dataclass(frozen=True)
 class StepCourse(Course):
-    """Level ground with a step up at ``x_step_m``; the step is ``height_m + height_wheel_radii`` wheel radii high."""
+    """Level ground with a step up at ``x_step_m``, ``height_m`` plus ``height_wheel_radii`` wheel radii high."""
 
     x_step_m: float
     length_m: float
@@ -207,9 +204,6 @@ class StepCourse(Course):
 
     def _height_m(self, geometry):
         return self.height_m + self.height_wheel_radii * geometry.wheel_radius_m
-
-    def extent_m(self, geometry):
-        return self.length_m, _map_width_m(geometry)
 
     def terrain(self, geometry, spacing_m, seed=0):
         return terrain_mod.step(self._height_m(geometry), x_step_m=_on_grid(self.x_step_m, spacing_m),
@@ -242,9 +236,6 @@ class DitchCourse(Course):
         """The centre nearest ``x_center_m`` with both floor edges on grid lines, m."""
         half = self._floor_m(geometry, spacing_m) / 2.0
         return _on_grid(self.x_center_m - half, spacing_m) + half
-
-    def extent_m(self, geometry):
-        return self.length_m, _map_width_m(geometry)
 
     def terrain(self, geometry, spacing_m, seed=0):
         return terrain_mod.ditch(self.depth_wheel_radii * geometry.wheel_radius_m,
@@ -334,9 +325,6 @@ class RoughCourse(Course):
     rms_wheel_radii: float
     correlation_wheel_radii: float
     length_m: float
-
-    def extent_m(self, geometry):
-        return self.length_m, _map_width_m(geometry)
 
     def terrain(self, geometry, spacing_m, seed=0):
         r = geometry.wheel_radius_m
