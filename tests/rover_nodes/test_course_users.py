@@ -64,4 +64,6 @@ def test_terrain_server_size_check_comes_from_the_catalogue():
             with pytest.raises(RoverModelError, match=f"terrain '{name}' at spacing_m=.* grid points"):
                 named_terrain(name, h)
             checked.append(name)
-    assert set(checked) == {"flat", "slope", "side_slope", "step", "ditch", "mars", "rough"}
+        else:      # small enough to be served at any spacing allowed
+            assert courses.course(name).grid_points(lab, SPACING_MIN_M * 1.001) <= MAX_TERRAIN_POINTS
+    assert {"flat", "mars", "rough"} <= set(checked)
