@@ -94,9 +94,9 @@ def _on_grid(length_m: float, spacing_m: float) -> float:
     return max(1, round(n)) * spacing_m
 
 
-def _drive(terrain: Terrain, geometry: RoverGeometry, width_m: float, obstacle_m: tuple[float, float] | None,
-           ) -> CourseMap:
-    """The drive along +x of the module's rule; ``obstacle_m`` is the obstacle's (near, far) x or None."""
+def _drive(terrain: Terrain, geometry: RoverGeometry, width_m: float,
+           obstacle_m: tuple[float, float] | None) -> CourseMap:
+    """The drive along +x of the module's rule; ``obstacle_m`` is the obstacle's (near, far) map x, or None."""
     back = _rear_room_m(geometry)
     start_y = _centred_y_m(terrain.y_min_m, width_m, geometry)
     if obstacle_m is None:
@@ -158,8 +158,11 @@ class Course:
         """
         h = default_spacing_m(geometry) if spacing_m is None else validation.positive(spacing_m, "spacing_m",
                                                                                        unit="m")
-        t = self.terrain(geometry, h, seed)
-        return _drive(t, geometry, self.extent_m(geometry)[1], self.obstacle_m(geometry, h))
+        return self.drive(self.terrain(geometry, h, seed), geometry, h)
+
+    def drive(self, terrain: Terrain, geometry: RoverGeometry, spacing_m: float) -> CourseMap:
+        """The drive on the course's ``terrain``: along +x, by the module's rule."""
+        return _drive(terrain, geometry, self.extent_m(geometry)[1], self.obstacle_m(geometry, spacing_m))
 
 
 @dataclass(frozen=True)
@@ -303,14 +306,12 @@ class MarsCourse(Course):
     def terrain(self, geometry, spacing_m, seed=0):
         return terrain_mod.mars_platform(layout=self.layout, spacing_m=spacing_m)
 
-    def build(self, geometry, spacing_m=None, *, seed=0):
-        h = default_spacing_m(geometry) if spacing_m is None else validation.positive(spacing_m, "spacing_m",
-                                                                                       unit="m")
-        t = self.terrain(geometry, h, seed)
+    def drive(self, terrain, geometry, spacing_m):
+        """Along +y, by the module's rule for a course without an obstacle."""
         x_start, x_end, _ = self.layout.ditch_crossings[0]
         back = _rear_room_m(geometry)
-        return CourseMap(t, (x_start + x_end) / 2 + geometry.track_width_m / 2, t.y_min_m + back, math.pi / 2,
-                         t.y_max_m - t.y_min_m - 2 * back)
+        return CourseMap(terrain, (x_start + x_end) / 2 + geometry.track_width_m / 2, terrain.y_min_m + back,
+                         math.pi / 2, terrain.y_max_m - terrain.y_min_m - 2 * back)
 
     def describe(self):
         x_start, x_end, wall = self.layout.ditch_crossings[0]
@@ -374,11 +375,13 @@ def custom_course(step_height_m: float | None = None, slope_angle_rad: float | N
     layout = StepThenSlopeLayout()
     if step_height_m is not None:
         layout = replace(layout, step_height_m=validation.non_negative(step_height_m, "step_height_m", unit="m"))
-    if slope_angle_rad is not None and validation.bounded(slope_angle_rad, "slope_angle_rad", low=0.0, high=math.pi / 2,
-                                                           high_open=True, unit="rad") == 0.0:
-        return StepCourse(x_step_m=layout.approach_length_m, length_m=CUSTOM_LENGTH_M, height_m=layout.step_height_m)
     if slope_angle_rad is not None:
-        layout = replace(layout, slope_angle_rad=float(slope_angle_rad))
+        angle = validation.bounded(slope_angle_rad, "slope_angle_rad", low=0.0, high=math.pi / 2, high_open=True,
+                                   unit="rad")
+        if angle == 0.0:
+            return StepCourse(x_step_m=layout.approach_length_m, length_m=CUSTOM_LENGTH_M,
+                              height_m=layout.step_height_m)
+        layout = replace(layout, slope_angle_rad=angle)
     return StepThenSlopeCourse(layout)
 
 

@@ -83,16 +83,10 @@ def non_negative(value: Any, what: str, *, error: Error = RoverModelError, unit:
 def integer(value: Any, what: str, *, low: int | None = None, high: int | None = None,
             error: Error = RoverModelError) -> int:
     """``value`` as an int (a Python or numpy integer, not a bool or a float) in ``low..high`` where given."""
-    if low is not None and high is not None:
-        need = f" in {low}..{high}"
-    else:
-        need = f" >= {low}" if low is not None else (f" <= {high}" if high is not None else "")
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise error(f"{what} must be an integer{need}; got {value!r}.")
-    out = int(value)
-    if (low is not None and out < low) or (high is not None and out > high):
-        raise error(f"{what} must be an integer{need}; got {value!r}.")
-    return out
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
+            or not _within(value, low, high, False, False)):
+        raise error(f"{what} must be an integer {_bounds(low, high, False, False)}".rstrip() + f"; got {value!r}.")
+    return int(value)
 
 
 def required(value: Any, what: str, *, error: Error = RoverModelError) -> Any:

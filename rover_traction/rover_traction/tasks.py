@@ -81,19 +81,19 @@ class Task:
 
 
 # ---------------------------------------------------------------------------------------------------- tasks
-TASK_NAMES = ("flat", "slope18", "slope18_verge", "step_then_slope", "mars", "custom")
-
+# The thesis's friction on its 18 degree slope (5.3.2.1).
+_THESIS_MU_STATIC, _THESIS_MU_DYNAMIC = 0.33, 0.28
 #: The thesis's margin of friction over need on its 18 degree slope (5.3.2.1: mu_s = 0.33 against tan 18 deg =
 #: 0.325, "the rover is on the verge of slipping"): mu_s / mu_required = 1.016.
-THESIS_FRICTION_MARGIN = 0.33 / math.tan(THESIS_SLOPE_RAD)
+THESIS_FRICTION_MARGIN = _THESIS_MU_STATIC / math.tan(THESIS_SLOPE_RAD)
 
 
 @dataclass(frozen=True)
 class _TaskSpec:
-    """What a task adds to its course: a time limit, a goal (None: the end of the course's path) and friction
-    (None: the :class:`Task` default)."""
+    """What a task adds to its course (None: :func:`rover_model.courses.custom_course`): a time limit, a goal
+    (None: the end of the course's path) and friction (None: the :class:`Task` default)."""
 
-    course: str
+    course: str | None
     time_limit_s: float
     goal_distance_m: float | None = None
     mu_static: float | None = None
@@ -101,15 +101,17 @@ class _TaskSpec:
     friction_margin: float | None = None
 
 
+_SLOPE18 = _TaskSpec("slope18", 120.0, mu_static=_THESIS_MU_STATIC, mu_dynamic=_THESIS_MU_DYNAMIC)
 _TASKS = {
     "flat": _TaskSpec("flat", 60.0, goal_distance_m=1.0),
-    "slope18": _TaskSpec("slope18", 120.0, mu_static=0.33, mu_dynamic=0.28),                      # 5.3.2.1
-    "slope18_verge": _TaskSpec("slope18", 120.0, mu_static=0.33, mu_dynamic=0.28,
-                               friction_margin=THESIS_FRICTION_MARGIN),
+    "slope18": _SLOPE18,
+    "slope18_verge": replace(_SLOPE18, friction_margin=THESIS_FRICTION_MARGIN),
     "step_then_slope": _TaskSpec("step_then_slope", 120.0),
     "mars": _TaskSpec("mars", 120.0, goal_distance_m=1.5),
-    "custom": _TaskSpec("custom", 120.0),
+    "custom": _TaskSpec(None, 120.0),
 }
+#: The task names, in order.
+TASK_NAMES = tuple(_TASKS)
 
 
 def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: float | None = None,
@@ -146,9 +148,9 @@ def make_task(name: str, *, geometry: RoverGeometry | None = None, slope_deg: fl
         raise RoverModelError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
     spec = _TASKS[name]
     g = geometry or preset("fsrl")
-    if name == "custom":
+    if spec.course is None:
         chosen = custom_course(step_height_m, None if slope_deg is None else math.radians(
-            validation.real(slope_deg, "slope_deg", unit="deg")))
+            validation.bounded(slope_deg, "slope_deg", low=0.0, high=90.0, high_open=True, unit="deg")))
     else:
         chosen = course(spec.course)
     drive = chosen.build(g)

@@ -66,15 +66,17 @@ def test_positive_and_non_negative():
 
 def test_integer():
     assert validation.integer(np.int32(7), "seed", low=0) == 7
-    for value, message in [(-1, "seed must be an integer in 0..10; got -1."),
-                           (11, "seed must be an integer in 0..10; got 11."),
-                           (2.0, "seed must be an integer in 0..10; got 2.0."),
-                           (True, "seed must be an integer in 0..10; got True.")]:
+    for value, message in [(-1, "seed must be an integer in [0, 10]; got -1."),
+                           (11, "seed must be an integer in [0, 10]; got 11."),
+                           (2.0, "seed must be an integer in [0, 10]; got 2.0."),
+                           (True, "seed must be an integer in [0, 10]; got True.")]:
         with pytest.raises(RoverModelError) as info:
             validation.integer(value, "seed", low=0, high=10)
         assert str(info.value) == message
     with pytest.raises(RoverModelError, match=r"^n must be an integer >= 0; got -2.$"):
         validation.integer(-2, "n", low=0)
+    with pytest.raises(RoverModelError, match=r"^n must be an integer; got '3'.$"):
+        validation.integer("3", "n")
 
 
 def test_real_array_shapes_and_finiteness():
