@@ -188,9 +188,7 @@ class Terrain:
 
     def __post_init__(self) -> None:
         heights = _validated_heights(self.heights_m)
-        spacing = _as_float(self.spacing_m, "spacing_m")
-        if not spacing > 0.0:
-            raise TerrainError(f"spacing_m must be a finite length > 0 m; got {self.spacing_m!r}.")
+        spacing = _positive(self.spacing_m, "spacing_m", unit="m")
         origin = _validated_origin(self.origin_m)
         if not isinstance(self.name, str):
             raise TerrainError(f"name must be a str; got {type(self.name).__name__}.")
