@@ -38,7 +38,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from rover_traction import simulation  # noqa: E402
-from rover_traction.controller import make_controller  # noqa: E402
+from rover_traction.registry import make_controller  # noqa: E402
 
 LOOP_TARGET_S = 0.5
 BATCH_TARGET_S = 120.0

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rover_traction.controller import make_controller
+from rover_traction.registry import make_controller
 from rover_traction.fuzzy import FuzzyParams
 from rover_traction.pi import PIParams
 from rover_traction.simulation import Outcome, simulate

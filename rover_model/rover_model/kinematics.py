@@ -66,9 +66,12 @@ from rover_model.geometry import RoverGeometry
 from rover_model.terrain import Terrain
 
 __all__ = ["Posture", "PostureBatch", "PostureStatus", "solve_posture", "solve_posture_batch",
-           "WHEEL_NAMES", "rotation_matrix", "quaternion_xyzw"]
+           "WHEEL_NAMES", "SUSPENSION_NAMES", "rotation_matrix", "quaternion_xyzw"]
 
 WHEEL_NAMES = ("rear_right", "middle_right", "front_right", "rear_left", "middle_left", "front_left")
+#: Suspension joints in the order of ``Posture.suspension_angles_rad`` (the thesis's Theta1..Theta4): right rocker,
+#: right bogie, left rocker, left bogie; also the rover's ROS joint names.
+SUSPENSION_NAMES = ("rocker_right", "bogie_right", "rocker_left", "bogie_left")
 
 #: Half-range of the search of the front wheel about the middle wheel and of the rear wheel about the bogie
 #: pivot, measured from their flat-ground directions, rad.

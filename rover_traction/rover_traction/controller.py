@@ -1,11 +1,13 @@
-"""The interface shared by every traction controller, and the controller factory.
+"""The interface shared by every traction controller.
 
 A traction controller turns wheel speed measurements into six wheel torque
 commands, once per control period.  All controllers implement
 :class:`TractionController`, so a controller node can swap them while the
 rover drives: it reads the torques the running controller last commanded and
 hands them to the new one with :meth:`TractionController.reset`, and the new
-controller continues from them (bumpless transfer).
+controller continues from them (bumpless transfer).  The controllers are
+built by name from :mod:`rover_traction.registry`, which imports them; this
+module imports none of them.
 
 Wheel order everywhere (the rover's six motors, the thesis's subscripts
 1 = rear, 2 = middle, 3 = front, r/l = side): rear right, middle right, front
@@ -15,7 +17,12 @@ forward (+x of the REP 103 base frame); speeds are wheel angular speeds,
 rad/s, with the same sign convention.
 
 Controllers are stateful objects with plain attributes; their parameters are
-frozen dataclasses validated on construction.
+frozen dataclasses validated on construction, whose tunable fields say their
+unit, range and meaning in their metadata (:func:`gain`), from which the
+controller node derives its gain parameters.  A controller that uses the
+rover model (posture, geometry, friction, normal forces) sets
+:attr:`TractionController.uses_model_context` and reads the
+:class:`ModelContext` of its measurements.
 
 Batches of rovers
 -----------------
@@ -35,7 +42,7 @@ arrays instead of numbers, to give each rover or wheel its own value: shape
 ``(..., 1)`` for one value per rover, ``(..., 6)`` for one per wheel (of
 every rover, or of each rover).  They must broadcast to the controller's
 state shape without enlarging it; reset and step check this.  See
-:func:`make_controller`.
+:func:`rover_traction.registry.make_controller`.
 """
 
 from __future__ import annotations
@@ -50,40 +57,64 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rover_model.errors import RoverModelError
+from rover_model.geometry import RoverGeometry
+from rover_model.kinematics import SUSPENSION_NAMES
+from rover_model.kinematics import WHEEL_NAMES as _CORE_WHEEL_NAMES
+from rover_model.kinematics import Posture
 
 __all__ = [
     "WHEEL_NAMES",
     "WHEEL_COUNT",
     "SUSPENSION_ANGLE_NAMES",
-    "CONTROLLER_NAMES",
+    "GAIN_METADATA_KEY",
     "ControllerError",
+    "ModelContext",
     "WheelMeasurements",
     "TractionController",
     "ZeroController",
+    "gain",
     "as_wheel_vector",
     "as_wheel_array",
     "as_parameter",
     "parameter_shape",
     "format_parameter",
     "check_period_s",
-    "make_controller",
 ]
 
-#: Wheel order of every six-vector (thesis wheels 1r, 2r, 3r, 1l, 2l, 3l).
-WHEEL_NAMES: tuple[str, ...] = (
-    "rear_right",
-    "middle_right",
-    "front_right",
-    "rear_left",
-    "middle_left",
-    "front_left",
-)
+#: Wheel order of every six-vector (thesis wheels 1r, 2r, 3r, 1l, 2l, 3l): :data:`rover_model.kinematics.WHEEL_NAMES`.
+WHEEL_NAMES: tuple[str, ...] = _CORE_WHEEL_NAMES
 #: Number of driven wheels.
 WHEEL_COUNT: int = len(WHEEL_NAMES)
-#: Order of the optional suspension angles (the four joint potentiometers of MOD 1.1, appendix D).
-SUSPENSION_ANGLE_NAMES: tuple[str, ...] = ("right_rocker", "right_bogie", "left_rocker", "left_bogie")
-#: Names accepted by :func:`make_controller`.
-CONTROLLER_NAMES: tuple[str, ...] = ("fuzzy", "pi", "off")
+#: Order of the optional suspension angles (the four joint potentiometers of MOD 1.1, appendix D):
+#: :data:`rover_model.kinematics.SUSPENSION_NAMES`.
+SUSPENSION_ANGLE_NAMES: tuple[str, ...] = SUSPENSION_NAMES
+#: Key of a parameter dataclass field's metadata that holds its :func:`gain` description.
+GAIN_METADATA_KEY = "rover_traction.gain"
+
+
+def gain(default: Any, *, description: str, unit: str = "", range: tuple[float, float] | None = None,
+         none_value: float | None = None) -> Any:
+    """A tunable field of a controller's parameter dataclass: its default with its unit, range and meaning.
+
+    Parameters
+    ----------
+    default : float, str or None
+        The field's default.
+    description : str
+        Meaning of the field, with its rules (``"> 0"``), for the node's parameter description.
+    unit : str, optional
+        SI unit (``"N m"``, ``"rad/s"``); empty for a dimensionless number or a string.
+    range : (float, float), optional
+        Inclusive range a controller node accepts for a number (the dataclass checks its own rules).
+    none_value : float, optional
+        The number that stands for a default of None where a number must be given (a ROS parameter).
+
+    Returns
+    -------
+    dataclasses.Field
+    """
+    return dataclasses.field(default=default, metadata={GAIN_METADATA_KEY: {
+        "description": description, "unit": unit, "range": range, "none_value": none_value}})
 
 
 class ControllerError(RoverModelError):
@@ -299,6 +330,52 @@ def _read_only(array: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class ModelContext:
+    """What the rover model says about the rover at a control instant, for controllers that use it.
+
+    Every field is optional (None: not known).  A controller node fills what its graph provides (see
+    :mod:`rover_nodes.traction_controller_node`); an offline caller, what it has.
+
+    Parameters
+    ----------
+    geometry : rover_model.geometry.RoverGeometry, optional
+        The rover's geometry.
+    posture : rover_model.kinematics.Posture, optional
+        The estimated posture of the rover (one rover).
+    mu_static : float, optional
+        Estimated static friction coefficient under the wheels (> 0).
+    normal_forces_n : array_like, shape (6,) or (..., 6), optional
+        Estimated normal force of each wheel, N, :data:`WHEEL_NAMES` order (a read-only ``float64`` copy).
+
+    Raises
+    ------
+    ControllerError
+        If a field has the wrong type, shape or a non-finite value.
+    """
+
+    geometry: RoverGeometry | None = None
+    posture: Posture | None = None
+    mu_static: float | None = None
+    normal_forces_n: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for name, kind in (("geometry", RoverGeometry), ("posture", Posture)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise ControllerError(f"ModelContext.{name} must be a {kind.__name__} or None, got "
+                                      f"{type(value).__name__}")
+        if self.mu_static is not None:
+            mu = self.mu_static
+            if isinstance(mu, bool) or not isinstance(mu, (int, float, np.integer, np.floating)) \
+                    or not (math.isfinite(mu) and mu > 0.0):
+                raise ControllerError(f"ModelContext.mu_static must be a finite number > 0 or None, got {mu!r}")
+            object.__setattr__(self, "mu_static", float(mu))
+        if self.normal_forces_n is not None:
+            forces = as_wheel_array(self.normal_forces_n, "ModelContext.normal_forces_n")
+            object.__setattr__(self, "normal_forces_n", _read_only(forces))
+
+
+@dataclass(frozen=True)
 class WheelMeasurements:
     """What a traction controller sees at one control instant, for one rover or a batch.
 
@@ -316,6 +393,9 @@ class WheelMeasurements:
         Rocker and bogie joint angles, rad, :data:`SUSPENSION_ANGLE_NAMES`
         order, when measured, with the batch shape of the wheel speeds.  The
         present controllers do not use them.
+    context : ModelContext, optional
+        What the rover model says at this instant, for controllers that use
+        it (:attr:`TractionController.uses_model_context`).
 
     The arrays are stored as read-only ``float64`` copies.
 
@@ -329,8 +409,11 @@ class WheelMeasurements:
     desired_speeds_rad_s: np.ndarray
     time_s: float = 0.0
     suspension_angles_rad: np.ndarray | None = None
+    context: ModelContext | None = None
 
     def __post_init__(self) -> None:
+        if self.context is not None and not isinstance(self.context, ModelContext):
+            raise ControllerError(f"context must be a ModelContext or None, got {type(self.context).__name__}")
         if self._checked_quickly():
             return
         speeds = as_wheel_array(self.wheel_speeds_rad_s, "wheel_speeds_rad_s")
@@ -392,7 +475,11 @@ class TractionController(abc.ABC):
     Attributes
     ----------
     name : str
-        Factory name (class attribute), one of :data:`CONTROLLER_NAMES`.
+        Factory name (class attribute), one of
+        :data:`rover_traction.registry.CONTROLLER_NAMES`.
+    uses_model_context : bool
+        Class attribute: whether :meth:`step` reads ``measurements.context``
+        (a controller node then fills it).
     params : frozen dataclass or None
         The controller's parameters.
     torques_nm : numpy.ndarray, shape (..., 6)
@@ -404,8 +491,10 @@ class TractionController(abc.ABC):
         first step after construction; None before either.
     """
 
-    #: Name under which :func:`make_controller` builds this controller.
+    #: Name under which :func:`rover_traction.registry.make_controller` builds this controller.
     name: ClassVar[str]
+    #: Whether :meth:`step` reads the measurements' :class:`ModelContext`.
+    uses_model_context: ClassVar[bool] = False
 
     def __init__(self) -> None:
         self.torques_nm = np.zeros(WHEEL_COUNT)
@@ -533,69 +622,3 @@ class ZeroController(TractionController):
         self._start_step(measurements, dt_s)
         self.torques_nm = np.zeros(measurements.wheel_speeds_rad_s.shape)
         return self.torques_nm.copy()
-
-
-def make_controller(name: str, params: Any = None) -> TractionController:
-    """Build a traction controller by name.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`CONTROLLER_NAMES`: ``"fuzzy"`` (thesis section 4.4),
-        ``"pi"`` (wheel speed PI, thesis section 5.3.2) or ``"off"`` (zero torque).
-    params : FuzzyParams, PIParams or None
-        Parameters of the named controller; None uses its defaults
-        (must be None for ``"off"``).  For a batch of rovers, the numeric
-        fields may be arrays that override them per rover or per wheel:
-        shape ``(n, 1)`` gives each of ``n`` rovers its own value, ``(6,)``
-        each wheel (of every rover), ``(n, 6)`` each wheel of each rover, e.g.
-        ``PIParams(kp_nm_s_per_rad=np.full((200, 1), 0.4))``.  They must
-        broadcast to the batch the controller is reset or stepped with,
-        without enlarging it.  Parameters holding arrays are not hashable and
-        cannot be compared with ``==``.
-
-    Returns
-    -------
-    TractionController
-        A fresh controller with zero initial torques, for any batch shape
-        (fixed by its first reset or step).
-
-    Raises
-    ------
-    ControllerError
-        If the name is unknown or ``params`` is of the wrong type.
-
-    Examples
-    --------
-    Two hundred rovers, each with its own proportional gain:
-
-    >>> import numpy as np
-    >>> from rover_traction.pi import PIParams
-    >>> gains = np.linspace(0.2, 0.8, 200)[:, None]
-    >>> controller = make_controller("pi", PIParams(kp_nm_s_per_rad=gains))
-    >>> controller.reset(np.zeros((200, 6)))
-    >>> torques = controller.step(WheelMeasurements(np.zeros((200, 6)), np.full((200, 6), 0.5)), 0.05)
-    >>> torques.shape
-    (200, 6)
-    """
-    # Imported here: fuzzy and pi import this module for the base class.
-    from rover_traction.fuzzy import FuzzyParams, FuzzyTractionController
-    from rover_traction.pi import PIParams, PIController
-
-    builders: dict[str, tuple[type, type | None]] = {
-        "fuzzy": (FuzzyTractionController, FuzzyParams),
-        "pi": (PIController, PIParams),
-        "off": (ZeroController, None),
-    }
-    if name not in builders:
-        valid = ", ".join(repr(item) for item in CONTROLLER_NAMES)
-        raise ControllerError(f"unknown traction controller {name!r}; valid names are {valid}")
-    controller_type, params_type = builders[name]
-    if params is None:
-        return controller_type() if params_type is None else controller_type(params_type())
-    if params_type is None or not isinstance(params, params_type):
-        expected = "None" if params_type is None else f"a {params_type.__name__} or None"
-        raise ControllerError(
-            f"the {name!r} controller takes {expected} as params, got {type(params).__name__}"
-        )
-    return controller_type(params)

@@ -43,7 +43,7 @@ import numpy as np
 from rover_model.errors import GeometryError, RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import WHEEL_NAMES
-from rover_traction.controller import CONTROLLER_NAMES, make_controller
+from rover_traction.registry import CONTROLLER_NAMES, make_controller
 from rover_traction.simulation import TASK_NAMES, Outcome, Randomisation, SensorParams, Task, make_task, simulate
 
 __all__ = [
@@ -613,7 +613,7 @@ class EvaluationJob:
     task : Task
         The task (built by :func:`rover_traction.simulation.make_task`).
     controller : str
-        Controller name, one of :data:`rover_traction.controller.CONTROLLER_NAMES`
+        Controller name, one of :data:`rover_traction.registry.CONTROLLER_NAMES`
         (default parameters).
     n_trials : int
         Number of randomised trials.

@@ -147,6 +147,7 @@ from rover_traction.controller import (
     WheelMeasurements,
     as_parameter,
     format_parameter,
+    gain,
     parameter_shape,
 )
 
@@ -270,9 +271,16 @@ class FuzzyParams:
         broadcast together.
     """
 
-    tau_0_nm: float | np.ndarray = 0.01
-    omega_0_rad_s: float | np.ndarray = 0.1
-    max_torque_nm: float | np.ndarray = 100.0 * OZ_IN_TO_NM
+    tau_0_nm: float | np.ndarray = gain(
+        0.01, unit="N m", range=(0.0, 100.0),
+        description="fuzzy command set spacing tau_0: torque change per step of a full PS rule (> 0, at most "
+                    "max_torque_nm)")
+    omega_0_rad_s: float | np.ndarray = gain(
+        0.1, unit="rad/s", range=(0.0, 100.0),
+        description="fuzzy measurement set spacing omega_0: speed error of a fully 'too fast' wheel (> 0)")
+    max_torque_nm: float | np.ndarray = gain(
+        100.0 * OZ_IN_TO_NM, unit="N m", range=(0.0, 100.0),
+        description="fuzzy torque saturation of every wheel (> 0)")
 
     def __post_init__(self) -> None:
         for name in ("tau_0_nm", "omega_0_rad_s", "max_torque_nm"):

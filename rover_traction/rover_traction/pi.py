@@ -53,6 +53,7 @@ from rover_traction.controller import (
     WheelMeasurements,
     as_parameter,
     format_parameter,
+    gain,
     parameter_shape,
 )
 
@@ -94,11 +95,19 @@ class PIParams:
         broadcast together.
     """
 
-    kp_nm_s_per_rad: float | np.ndarray = 0.5
-    ki_nm_per_rad: float | np.ndarray = 1.0
-    max_torque_nm: float | np.ndarray = 100.0 * OZ_IN_TO_NM
-    anti_windup: str = "conditional"
-    tracking_time_s: float | np.ndarray | None = None
+    kp_nm_s_per_rad: float | np.ndarray = gain(
+        0.5, unit="N m s/rad", range=(0.0, 100.0),
+        description="PI proportional gain Kp, N m per rad/s of speed error (>= 0; Kp and Ki not both 0)")
+    ki_nm_per_rad: float | np.ndarray = gain(
+        1.0, unit="N m/rad", range=(0.0, 1000.0),
+        description="PI integral gain Ki, N m per rad of integrated speed error (>= 0)")
+    max_torque_nm: float | np.ndarray = gain(
+        100.0 * OZ_IN_TO_NM, unit="N m", range=(0.0, 100.0),
+        description="PI torque saturation of every wheel (> 0)")
+    anti_windup: str = gain("conditional", description="PI anti-windup: " + ", ".join(ANTI_WINDUP_MODES))
+    tracking_time_s: float | np.ndarray | None = gain(
+        None, unit="s", range=(0.0, 1000.0), none_value=0.0,
+        description="PI back-calculation tracking time T_t (> 0; 0 means Kp / Ki)")
 
     def __post_init__(self) -> None:
         for name in ("kp_nm_s_per_rad", "ki_nm_per_rad", "max_torque_nm"):

@@ -40,7 +40,8 @@ def ros():
     from std_msgs.msg import Float64MultiArray
 
     from rover_model.geometry import preset
-    from rover_traction.controller import WheelMeasurements, make_controller
+    from rover_traction.controller import WheelMeasurements
+    from rover_traction.registry import make_controller
     from rover_traction.fuzzy import FuzzyParams
     from rover_traction.pi import PIParams
 

@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import rover_traction.controller as controller_module
+import rover_traction.registry as registry_module
 from rover_model.errors import RoverModelError
 from rover_traction.controller import (
-    CONTROLLER_NAMES,
     WHEEL_NAMES,
     ControllerError,
     TractionController,
@@ -22,11 +21,11 @@ from rover_traction.controller import (
     as_wheel_array,
     as_wheel_vector,
     check_period_s,
-    make_controller,
     parameter_shape,
 )
 from rover_traction.fuzzy import FuzzyParams, FuzzyTractionController, infer_torque_changes
 from rover_traction.pi import PIController, PIParams
+from rover_traction.registry import CONTROLLER_NAMES, make_controller
 
 
 def test_wheel_order() -> None:
@@ -472,6 +471,6 @@ def test_per_rover_parameters_equal_single_rovers_with_their_own_parameters(name
 
 
 def test_factory_example_runs() -> None:
-    failures, attempted = doctest.testmod(controller_module, verbose=False)
+    failures, attempted = doctest.testmod(registry_module, verbose=False)
     assert attempted >= 5
     assert failures == 0

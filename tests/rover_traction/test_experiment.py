@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rover_traction.controller import make_controller
+from rover_traction.registry import make_controller
 from rover_traction.pi import PIParams
 from rover_traction.simulation import Outcome, simulate
 from rover_traction.tasks import make_task

@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from rover_model.errors import RoverModelError
-from rover_traction.controller import make_controller
+from rover_traction.registry import make_controller
 from rover_traction.simulation import (Outcome, Randomisation, SensorParams, Task, make_task, simulate,
                                        wheel_inertia_kgm2)
 
