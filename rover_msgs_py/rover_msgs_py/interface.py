@@ -6,31 +6,15 @@ tools take the recorded QoS from :data:`TOPICS`.
 
 Topics
 ------
-==================================  ==================================  ==============  ===============================
-Topic                               Type                                QoS             Content (SI units)
-==================================  ==================================  ==============  ===============================
-``/terrain``                        ``sensor_msgs/PointCloud2``         TERRAIN_QOS     organized ``n_rows x n_cols``
-                                                                                        cloud, float32 ``x y z`` in m,
-                                                                                        frame ``map``; row 0 = lowest y
-``/clock``                          ``rosgraph_msgs/Clock``             CLOCK_QOS       simulated time
-``/joint_states``                   ``sensor_msgs/JointState``          RELIABLE_QOS    wheels: position rad, velocity
-                                                                                        rad/s, effort N m; suspension:
-                                                                                        position rad
-``/imu``                            ``sensor_msgs/Imu``                 SENSOR_QOS      body orientation, rates, accel.
-``/odom``                           ``nav_msgs/Odometry``               RELIABLE_QOS    ``odom`` -> ``base_link``
-``/sim/ground_truth/pose``          ``geometry_msgs/PoseStamped``       RELIABLE_QOS    true body pose in ``map``
-``/cmd_vel``                        ``geometry_msgs/Twist``             COMMAND_QOS     body velocity command
-``/wheel_effort_controller/         ``std_msgs/Float64MultiArray``      COMMAND_QOS     6 wheel torques, N m, wheel
-commands``                                                                              order
-``/posture``                        ``geometry_msgs/PoseStamped``       RELIABLE_QOS    estimated body pose in ``map``
-``/posture/joint_states``           ``sensor_msgs/JointState``          RELIABLE_QOS    estimated suspension angles, rad
-``/wheel_contacts/<wheel joint>``   ``geometry_msgs/WrenchStamped``     RELIABLE_QOS    force.z normal N, force.x
-                                                                                        traction N, force.y lateral N,
-                                                                                        torque.y drive torque N m
-``/wheel_slip``                     ``std_msgs/Float64MultiArray``      RELIABLE_QOS    6 slip ratios, wheel order
-``/diagnostics``                    ``diagnostic_msgs/DiagnosticArray`` RELIABLE_QOS    node and wheel statuses
-``/rover/markers``                  ``visualization_msgs/MarkerArray``  RELIABLE_QOS    RViz markers
-==================================  ==================================  ==============  ===============================
+{topic_table}
+
+The table is :data:`TOPIC_TABLE` (one row for the six ``/wheel_contacts/<wheel joint>`` topics), this text is
+rendered from it; :data:`TOPICS` holds every topic by name.  Nodes create their publishers, subscriptions,
+services and clients with :func:`create_publisher`, :func:`create_subscription`, :func:`create_service` and
+:func:`create_client`, which take the name, type and QoS from the table.  Publishers and subscriptions accept
+QoS overrides at start-up (rclpy's ``QoSOverridingOptions.with_default_policies()``: history, depth,
+reliability), e.g. ``--ros-args -p qos_overrides./odom.subscription.reliability:=best_effort``; the table's
+profile is the default.
 
 The names are absolute, so a node's namespace does not move them; remap them
 (``--ros-args -r /terrain:=/rover1/terrain``) to run several rovers on one graph.
@@ -55,47 +39,61 @@ Joints
 ------
 Wheel joints in the order of :data:`rover_model.kinematics.WHEEL_NAMES` (the
 order of every six-element wheel array of the core): rear right, middle right,
-front right, rear left, middle left, front left.  Suspension joints in the order
-of :attr:`rover_model.kinematics.Posture.suspension_angles_rad`: right rocker,
+front right, rear left, middle left, front left.  Suspension joints are
+:data:`rover_model.kinematics.SUSPENSION_NAMES`, in the order of
+:attr:`rover_model.kinematics.Posture.suspension_angles_rad`: right rocker,
 right bogie, left rocker, left bogie.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+import textwrap
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
+from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
-from rover_model.kinematics import WHEEL_NAMES
+from rover_model.health import SLIP_WARN_RATIO, TORQUE_WARN_RATIO
+from rover_model.kinematics import SUSPENSION_NAMES, WHEEL_NAMES
 
 from rover_msgs_py.errors import MessageError
 
 __all__ = [
     # QoS
-    "TERRAIN_QOS", "SENSOR_QOS", "RELIABLE_QOS", "COMMAND_QOS", "CLOCK_QOS",
+    "TERRAIN_QOS", "SENSOR_QOS", "RELIABLE_QOS", "COMMAND_QOS", "CLOCK_QOS", "QOS_PROFILES", "qos_name",
     # frames
     "MAP_FRAME", "ODOM_FRAME", "BASE_FRAME",
     # joints
     "WHEEL_JOINTS", "SUSPENSION_JOINTS", "N_WHEELS", "N_SUSPENSION_JOINTS",
     # topics
-    "TopicSpec", "TOPICS",
+    "TopicSpec", "TOPIC_TABLE", "TOPICS", "topic_spec",
     "TERRAIN_TOPIC", "CLOCK_TOPIC", "JOINT_STATES_TOPIC", "IMU_TOPIC", "ODOM_TOPIC", "GROUND_TRUTH_POSE_TOPIC",
     "CMD_VEL_TOPIC", "WHEEL_EFFORT_COMMAND_TOPIC", "POSTURE_TOPIC", "POSTURE_JOINT_STATES_TOPIC",
     "WHEEL_CONTACTS_NAMESPACE", "WHEEL_CONTACT_TOPICS", "WHEEL_SLIP_TOPIC", "DIAGNOSTICS_TOPIC", "MARKERS_TOPIC",
     "wheel_contact_topic", "contact_frame_id", "wheel_index",
+    # services
+    "ServiceSpec", "SERVICES", "SIM_RESET_SERVICE", "SIM_PAUSE_SERVICE",
+    # endpoints
+    "create_publisher", "create_subscription", "create_service", "create_client",
+    # tables
+    "topic_table_rst", "topic_table_markdown", "service_table_markdown",
     # diagnostics
     "WHEEL_DIAGNOSTIC_KEYS", "ROVER_DIAGNOSTIC_KEYS", "CONTROLLER_DIAGNOSTIC_KEYS",
-    "SLIP_WARN_RATIO", "TORQUE_WARN_RATIO",
+    "SLIP_WARN_RATIO", "TORQUE_WARN_RATIO", "SIM_DIAGNOSTIC_KEYS", "SIM_WATCHDOG_STATES",
 ]
 
 # --------------------------------------------------------------------------------------------------- QoS profiles
@@ -113,6 +111,19 @@ COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 #: ``/clock``: best effort, depth 1, volatile, the profile rclpy's time source subscribes with.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
+#: The named profiles, by name.
+QOS_PROFILES: MappingProxyType = MappingProxyType({"TERRAIN_QOS": TERRAIN_QOS, "SENSOR_QOS": SENSOR_QOS,
+                                                   "RELIABLE_QOS": RELIABLE_QOS, "COMMAND_QOS": COMMAND_QOS,
+                                                   "CLOCK_QOS": CLOCK_QOS})
+
+
+def qos_name(profile: QoSProfile) -> str:
+    """The name of one of the :data:`QOS_PROFILES` (the object itself), e.g. ``"RELIABLE_QOS"``."""
+    for name, named in QOS_PROFILES.items():
+        if named is profile:
+            return name
+    raise MessageError(f"{profile!r} is not one of the named profiles {', '.join(QOS_PROFILES)}.")
+
 
 # --------------------------------------------------------------------------------------------------------- frames
 #: Fixed world frame of the terrain (REP 105).
@@ -125,18 +136,20 @@ BASE_FRAME = "base_link"
 # --------------------------------------------------------------------------------------------------------- joints
 #: Wheel joint names, in the core's wheel order (``"wheel_" + rover_model.kinematics.WHEEL_NAMES``).
 WHEEL_JOINTS: tuple[str, ...] = tuple(f"wheel_{name}" for name in WHEEL_NAMES)
-#: Suspension joint names, in the order of ``Posture.suspension_angles_rad``.
-SUSPENSION_JOINTS: tuple[str, ...] = ("rocker_right", "bogie_right", "rocker_left", "bogie_left")
+#: Suspension joint names, in the order of ``Posture.suspension_angles_rad``: ``rover_model.kinematics.SUSPENSION_NAMES``.
+SUSPENSION_JOINTS: tuple[str, ...] = tuple(SUSPENSION_NAMES)
 #: Number of wheels.
 N_WHEELS = len(WHEEL_JOINTS)
 #: Number of suspension joints.
 N_SUSPENSION_JOINTS = len(SUSPENSION_JOINTS)
 
-if WHEEL_JOINTS != ("wheel_rear_right", "wheel_middle_right", "wheel_front_right",
-                    "wheel_rear_left", "wheel_middle_left", "wheel_front_left"):
+if (WHEEL_JOINTS, SUSPENSION_JOINTS) != (
+        ("wheel_rear_right", "wheel_middle_right", "wheel_front_right", "wheel_rear_left", "wheel_middle_left",
+         "wheel_front_left"), ("rocker_right", "bogie_right", "rocker_left", "bogie_left")):
     raise ImportError(  # the published interface must not change silently with the core
-        f"rover_model.kinematics.WHEEL_NAMES changed to {WHEEL_NAMES!r}; the ROS joint names are part of the "
-        "public interface and must stay wheel_rear_right, ..., wheel_front_left.")
+        f"rover_model.kinematics.WHEEL_NAMES or SUSPENSION_NAMES changed to {WHEEL_NAMES!r}, {SUSPENSION_NAMES!r}; "
+        "the ROS joint names are part of the public interface and must stay wheel_rear_right, ..., "
+        "wheel_front_left and rocker_right, bogie_right, rocker_left, bogie_left.")
 
 
 # --------------------------------------------------------------------------------------------------------- topics
@@ -151,15 +164,18 @@ class TopicSpec:
     msg_type : type
         Message class (for ``create_publisher`` / ``create_subscription``).
     qos : rclpy.qos.QoSProfile
-        Profile publishers offer and subscribers ask.
+        Profile publishers offer and subscribers ask (one of :data:`QOS_PROFILES`).
     description : str
         Content and units.
+    publisher : str
+        Who publishes it (a node of ``rover_nodes``, or the user).
     """
 
     name: str
     msg_type: Any
     qos: QoSProfile
     description: str
+    publisher: str = ""
 
     @property
     def type_name(self) -> str:
@@ -183,6 +199,7 @@ WHEEL_CONTACTS_NAMESPACE = "/wheel_contacts"
 WHEEL_SLIP_TOPIC = "/wheel_slip"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 MARKERS_TOPIC = "/rover/markers"
+_WHEEL_CONTACT_ROW = f"{WHEEL_CONTACTS_NAMESPACE}/<wheel joint>"
 
 
 def wheel_index(wheel: int | str) -> int:
@@ -231,49 +248,65 @@ def contact_frame_id(wheel: int | str) -> str:
 #: Contact wrench topics, in wheel order.
 WHEEL_CONTACT_TOPICS: tuple[str, ...] = tuple(wheel_contact_topic(i) for i in range(N_WHEELS))
 
-_TOPIC_LIST = [
+#: The interface's topics as documented: one row per topic, one row for the six wheel contact topics.
+TOPIC_TABLE: tuple[TopicSpec, ...] = (
     TopicSpec(TERRAIN_TOPIC, PointCloud2, TERRAIN_QOS,
-              "terrain map: organized cloud, height = n_rows (along y, row 0 = lowest y), width = n_cols "
-              "(along x), float32 fields x y z in metres, frame map"),
-    TopicSpec(CLOCK_TOPIC, Clock, CLOCK_QOS, "simulated time"),
+              "terrain map: organized cloud, height = n_rows (along y, row 0 = lowest y), width = n_cols (along x), "
+              "float32 fields x y z in metres, frame map", "terrain_server"),
+    TopicSpec(CLOCK_TOPIC, Clock, CLOCK_QOS, "simulated time", "sim"),
     TopicSpec(JOINT_STATES_TOPIC, JointState, RELIABLE_QOS,
-              "wheel joints: position rad, velocity rad/s, effort N m; suspension joints: position rad"),
-    TopicSpec(IMU_TOPIC, Imu, SENSOR_QOS, "body orientation, angular velocity rad/s, linear acceleration m/s^2"),
-    TopicSpec(ODOM_TOPIC, Odometry, RELIABLE_QOS, "odometry of base_link in odom"),
-    TopicSpec(GROUND_TRUTH_POSE_TOPIC, PoseStamped, RELIABLE_QOS, "simulated true pose of base_link in map"),
-    TopicSpec(CMD_VEL_TOPIC, Twist, COMMAND_QOS, "body velocity command: linear.x m/s, angular.z rad/s"),
+              "wheel joints: position rad, velocity rad/s (tachometers), effort N m (output torque); suspension "
+              "joints: position rad (potentiometers)", "sim"),
+    TopicSpec(IMU_TOPIC, Imu, SENSOR_QOS,
+              "accelerometer: specific force in base_link, m/s^2; orientation and rates unknown (covariance[0] = "
+              "-1)", "sim"),
+    TopicSpec(ODOM_TOPIC, Odometry, RELIABLE_QOS,
+              "wheel odometry of base_link in odom (= map at the start); drifts when wheels slip", "sim"),
+    TopicSpec(GROUND_TRUTH_POSE_TOPIC, PoseStamped, RELIABLE_QOS, "simulated true pose of base_link in map", "sim"),
+    TopicSpec(CMD_VEL_TOPIC, Twist, COMMAND_QOS, "body velocity command: linear.x m/s, angular.z rad/s (skid "
+              "steering)", "the user (the stack)"),
     TopicSpec(WHEEL_EFFORT_COMMAND_TOPIC, Float64MultiArray, COMMAND_QOS,
-              "six wheel torque commands, N m, wheel order"),
-    TopicSpec(POSTURE_TOPIC, PoseStamped, RELIABLE_QOS, "estimated pose of base_link in map"),
-    TopicSpec(POSTURE_JOINT_STATES_TOPIC, JointState, RELIABLE_QOS, "estimated suspension joint positions, rad"),
-    *(TopicSpec(topic, WrenchStamped, RELIABLE_QOS,
-                f"contact of {joint}: force.z normal N, force.x traction N, force.y lateral N, "
-                "torque.y drive torque N m")
-      for topic, joint in zip(WHEEL_CONTACT_TOPICS, WHEEL_JOINTS)),
-    TopicSpec(WHEEL_SLIP_TOPIC, Float64MultiArray, RELIABLE_QOS, "six wheel slip ratios, wheel order"),
-    TopicSpec(DIAGNOSTICS_TOPIC, DiagnosticArray, RELIABLE_QOS, "status of every node and wheel"),
-    TopicSpec(MARKERS_TOPIC, MarkerArray, RELIABLE_QOS, "RViz markers of the rover and its contacts"),
-]
+              "six wheel torque commands, N m, wheel order", "traction_controller"),
+    TopicSpec(POSTURE_TOPIC, PoseStamped, RELIABLE_QOS, "estimated pose of base_link in map", "posture_estimator"),
+    TopicSpec(POSTURE_JOINT_STATES_TOPIC, JointState, RELIABLE_QOS, "estimated suspension joint positions, rad",
+              "posture_estimator"),
+    TopicSpec(_WHEEL_CONTACT_ROW, WrenchStamped, RELIABLE_QOS,
+              "contact of the wheel, in its contact frame: force.z normal N, force.x traction N, force.y lateral N, "
+              "torque.y drive torque N m", "force_estimator"),
+    TopicSpec(WHEEL_SLIP_TOPIC, Float64MultiArray, RELIABLE_QOS,
+              "six slip ratios abs(T) / (mu_s N), wheel order", "force_estimator"),
+    TopicSpec(DIAGNOSTICS_TOPIC, DiagnosticArray, RELIABLE_QOS, "status of every node and wheel", "every node"),
+    TopicSpec(MARKERS_TOPIC, MarkerArray, RELIABLE_QOS,
+              "RViz markers: rover links, wheels, terrain mesh, force arrows", "force_estimator"),
+)
 
-#: Every topic of the interface by name (read-only mapping).
-TOPICS: MappingProxyType = MappingProxyType({spec.name: spec for spec in _TOPIC_LIST})
 
-# ---------------------------------------------------------------------------------------------------- diagnostics
-#: Keys of each wheel's status of the force estimator (one status per wheel; its name contains the joint name).
-WHEEL_DIAGNOSTIC_KEYS = ("normal_force_n", "traction_force_n", "slip_ratio", "torque_saturation_ratio")
-#: Keys of the force estimator's rover status.
-ROVER_DIAGNOSTIC_KEYS = ("stability_margin", "power_w", "energy_j")
-#: Keys of the controller's status: the active controller and the age of the last command, seconds.
-CONTROLLER_DIAGNOSTIC_KEYS = ("controller", "command_age_s")
-#: A wheel's status is WARN from this slip ratio on.
-SLIP_WARN_RATIO = 0.8
-#: A wheel's status is WARN from this ratio of commanded to maximum torque on.
-TORQUE_WARN_RATIO = 0.9
+def _expanded(row: TopicSpec) -> tuple[TopicSpec, ...]:
+    if row.name != _WHEEL_CONTACT_ROW:
+        return (row,)
+    return tuple(replace(row, name=topic) for topic in WHEEL_CONTACT_TOPICS)
+
+
+#: Every topic of the interface by name (read-only mapping), the wheel contact topics one by one.
+TOPICS: MappingProxyType = MappingProxyType({spec.name: spec for row in TOPIC_TABLE for spec in _expanded(row)})
+
+
+def topic_spec(topic: str) -> TopicSpec:
+    """The :class:`TopicSpec` of an interface topic.
+
+    Raises
+    ------
+    MessageError
+        If ``topic`` is not one of :data:`TOPICS`.
+    """
+    spec = TOPICS.get(topic)
+    if spec is None:
+        raise MessageError(f"{topic!r} is not a topic of the rover's interface; the topics are "
+                           f"{', '.join(TOPICS)}.")
+    return spec
+
 
 # ------------------------------------------------------------------------------------------------------- services
-from std_srvs.srv import SetBool, Trigger  # noqa: E402  (imported with the services it serves)
-
-
 @dataclass(frozen=True)
 class ServiceSpec:
     """One service of the interface.
@@ -286,11 +319,14 @@ class ServiceSpec:
         Service class (for ``create_service`` / ``create_client``).
     description : str
         What a call does.
+    server : str
+        The node that offers it.
     """
 
     name: str
     srv_type: Any
     description: str
+    server: str = ""
 
     @property
     def type_name(self) -> str:
@@ -307,10 +343,137 @@ SIM_PAUSE_SERVICE = "/sim/pause"
 #: Every service of the interface by name (read-only mapping).
 SERVICES: MappingProxyType = MappingProxyType({spec.name: spec for spec in [
     ServiceSpec(SIM_RESET_SERVICE, Trigger,
-                "restart the simulated trial at its start, at rest (sim time keeps increasing)"),
-    ServiceSpec(SIM_PAUSE_SERVICE, SetBool, "pause (data true) or resume (data false) the simulation"),
+                "restart the simulated trial at its start, at rest (sim time keeps increasing)", "sim"),
+    ServiceSpec(SIM_PAUSE_SERVICE, SetBool, "pause (data true) or resume (data false) the simulation", "sim"),
 ]})
 
+
+def _service_spec(name: str) -> ServiceSpec:
+    spec = SERVICES.get(name)
+    if spec is None:
+        raise MessageError(f"{name!r} is not a service of the rover's interface; the services are "
+                           f"{', '.join(SERVICES)}.")
+    return spec
+
+
+# ------------------------------------------------------------------------------------------------------ endpoints
+def _overridable(topic: str, create: Callable[..., Any], *args) -> Any:
+    """Create a publisher or subscription whose QoS start-up parameters may override the table's profile."""
+    spec = topic_spec(topic)
+    # rclpy writes the overrides into the profile it is given: each endpoint gets its own copy.
+    try:
+        return create(spec.msg_type, spec.name, *args, copy.copy(spec.qos),
+                      qos_overriding_options=QoSOverridingOptions.with_default_policies())
+    except RuntimeError as error:   # rclpy's answer to an override value that names no policy
+        raise InvalidQosOverridesError(f"QoS overrides of {spec.name}: {error}") from None
+
+
+def create_publisher(node: Node, topic: str):
+    """A publisher of ``node`` on an interface topic, with the table's type and QoS (overridable at start-up).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    topic : str
+        One of :data:`TOPICS` (the name before remapping).
+
+    Returns
+    -------
+    rclpy.publisher.Publisher
+
+    Raises
+    ------
+    MessageError
+        If ``topic`` is not an interface topic.
+    rclpy.qos_overriding_options.InvalidQosOverridesError
+        If a ``qos_overrides.<topic>.publisher.*`` start-up parameter names no policy value.
+    """
+    return _overridable(topic, node.create_publisher)
+
+
+def create_subscription(node: Node, topic: str, callback: Callable[[Any], None]):
+    """A subscription of ``node`` to an interface topic, with the table's type and QoS (overridable at start-up).
+
+    Parameters and errors as :func:`create_publisher`; ``callback(msg)`` is called with each message.
+    """
+    return _overridable(topic, lambda msg_type, name, qos, **kw: node.create_subscription(
+        msg_type, name, callback, qos, **kw))
+
+
+def create_service(node: Node, service: str, callback: Callable[[Any, Any], Any]):
+    """A server of ``node`` for an interface service (one of :data:`SERVICES`); ``callback(request, response)``."""
+    spec = _service_spec(service)
+    return node.create_service(spec.srv_type, spec.name, callback)
+
+
+def create_client(node: Node, service: str):
+    """A client of ``node`` for an interface service (one of :data:`SERVICES`)."""
+    spec = _service_spec(service)
+    return node.create_client(spec.srv_type, spec.name)
+
+
+# --------------------------------------------------------------------------------------------------------- tables
+def _policy(value) -> str:
+    return value.name.lower().replace("_", " ")
+
+
+def _qos_text(profile: QoSProfile) -> str:
+    return (f"{qos_name(profile)} ({_policy(profile.reliability)}, {_policy(profile.durability)}, depth "
+            f"{profile.depth})")
+
+
+def _short_type(type_name: str) -> str:
+    package, _, name = type_name.split("/")
+    return f"{package}/{name}"
+
+
+def topic_table_markdown() -> str:
+    """:data:`TOPIC_TABLE` as the README's Markdown table (topic, type, QoS profile, from, content)."""
+    lines = ["| topic | type | QoS profile | from | content |", "|---|---|---|---|---|"]
+    for row in TOPIC_TABLE:
+        qos = _qos_text(row.qos)
+        name, _, rest = qos.partition(" ")
+        lines.append(f"| `{row.name}` | `{_short_type(row.type_name)}` | `{name}` {rest} | {row.publisher} | "
+                     f"{row.description} |")
+    return "\n".join(lines)
+
+
+def service_table_markdown() -> str:
+    """:data:`SERVICES` as the README's Markdown table (service, type, from, effect)."""
+    lines = ["| service | type | from | effect |", "|---|---|---|---|"]
+    lines += [f"| `{s.name}` | `{_short_type(s.type_name)}` | {s.server} | {s.description} |"
+              for s in SERVICES.values()]
+    return "\n".join(lines)
+
+
+def topic_table_rst(width: int = 116) -> str:
+    """:data:`TOPIC_TABLE` as a reStructuredText simple table (topic, type, QoS, content), ``width`` columns."""
+    rows = [(f"``{r.name}``", f"``{_short_type(r.type_name)}``", qos_name(r.qos), r.description)
+            for r in TOPIC_TABLE]
+    head = ("Topic", "Type", "QoS", "Content (SI units)")
+    widths = [max(len(head[i]), *(len(r[i]) for r in rows)) for i in range(3)]
+    widths.append(width - sum(widths) - 2 * 3)
+    rule = "  ".join("=" * w for w in widths)
+
+    def line(cells):
+        return "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
+
+    out = [rule, line(head), rule]
+    for row in rows:
+        content = textwrap.wrap(row[3], widths[3])
+        out.append(line((*row[:3], content[0])))
+        out += [line(("", "", "", more)) for more in content[1:]]
+    out.append(rule)
+    return "\n".join(out)
+
+
+# ---------------------------------------------------------------------------------------------------- diagnostics
+#: Keys of each wheel's status of the force estimator (one status per wheel; its name contains the joint name).
+WHEEL_DIAGNOSTIC_KEYS = ("normal_force_n", "traction_force_n", "slip_ratio", "torque_saturation_ratio")
+#: Keys of the force estimator's rover status.
+ROVER_DIAGNOSTIC_KEYS = ("stability_margin", "power_w", "energy_j")
+#: Keys of the controller's status: the active controller and the age of the last command, seconds.
+CONTROLLER_DIAGNOSTIC_KEYS = ("controller", "command_age_s")
 #: Keys of the simulator's status (``"<node>: simulator"``), in their order.  Times in simulated seconds except
 #: ``real_time_factor`` (simulated per wall second); ``watchdog`` is one of :data:`SIM_WATCHDOG_STATES`.
 SIM_DIAGNOSTIC_KEYS = ("scenario", "mode", "paused", "time_s", "clock_s", "steps", "distance_m", "outcome",
@@ -321,5 +484,8 @@ SIM_DIAGNOSTIC_KEYS = ("scenario", "mode", "paused", "time_s", "clock_s", "steps
 #: older than ``command_timeout_s`` (zero torques applied).
 SIM_WATCHDOG_STATES = ("no_command", "ok", "stale")
 
-__all__ += ["ServiceSpec", "SERVICES", "SIM_RESET_SERVICE", "SIM_PAUSE_SERVICE", "SIM_DIAGNOSTIC_KEYS",
-            "SIM_WATCHDOG_STATES"]
+__doc__ = __doc__.replace("{topic_table}", topic_table_rst())
+
+
+if __name__ == "__main__":   # the README's tables: python -m rover_msgs_py.interface
+    print(topic_table_markdown() + "\n\n" + service_table_markdown())

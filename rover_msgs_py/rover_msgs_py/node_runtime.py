@@ -23,7 +23,8 @@ with what the rover's nodes add to it:
   events executor dispatches from C++.  ``ROVER_EXECUTOR`` chooses one (``events``, ``single_threaded``);
   unset, ``events`` where available.  The events executor is spun one event at a time while the context is ok:
   its ``spin()`` in rclpy 7.1 ran no timer here (a busy loop, deaf to SIGTERM).
-* A node whose start-up parameters are invalid raises while it is built; the reason is printed on stderr as
+* A node whose start-up parameters are invalid raises while it is built (a refused parameter value, a QoS
+  override that names no policy: :data:`STARTUP_ERRORS`); the reason is printed on stderr as
   ``"<program>: <reason>"`` (no traceback) and the exit status is 1.
 * SIGINT and SIGTERM are a clean exit (status 0).  rclpy's signal handler shuts the context down
   asynchronously; an executor that is building its wait set at that moment raises ``RCLError`` (a
@@ -42,8 +43,9 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos_overriding_options import InvalidQosOverridesError
 
-__all__ = ["DEFAULT_DISCOVERY_RANGE", "EXECUTORS", "EXECUTOR_VARIABLE", "ExecutorChoiceError",
+__all__ = ["DEFAULT_DISCOVERY_RANGE", "EXECUTORS", "EXECUTOR_VARIABLE", "STARTUP_ERRORS", "ExecutorChoiceError",
            "default_discovery_range", "executor_name", "make_executor", "run_node"]
 
 #: Discovery range of a node whose user set neither ``ROS_AUTOMATIC_DISCOVERY_RANGE`` nor ``ROS_LOCALHOST_ONLY``.
@@ -54,6 +56,9 @@ EXECUTOR_VARIABLE = "ROVER_EXECUTOR"
 
 #: The executors a rover node can spin in, by their ``ROVER_EXECUTOR`` names.
 EXECUTORS = ("events", "single_threaded")
+
+#: What building a node raises for invalid start-up values: a refused parameter, an invalid QoS override.
+STARTUP_ERRORS: tuple[type[BaseException], ...] = (ParameterException, InvalidQosOverridesError)
 
 #: Longest wait of one ``spin_once`` of the events executor, s (it also wakes at once on shutdown).
 EVENTS_SPIN_WAKE_S = 1.0
@@ -157,7 +162,7 @@ def _spin(executor, name: str) -> None:
 
 
 def run_node(factory: Callable[[], Node], program: str, *, args: list[str] | None = None,
-             startup_errors: tuple[type[BaseException], ...] = (ParameterException,),
+             startup_errors: tuple[type[BaseException], ...] = STARTUP_ERRORS,
              stderr: TextIO | None = None) -> int:
     """Run one node until SIGINT or SIGTERM (or the context shuts down); the process's exit status.
 
@@ -171,7 +176,8 @@ def run_node(factory: Callable[[], Node], program: str, *, args: list[str] | Non
         Command-line arguments for ``rclpy.init`` (``--ros-args ...``); default ``sys.argv``.
     startup_errors : tuple of exception types, optional
         What the factory raises for invalid start-up values (invalid parameters, a configuration that cannot be
-        built): reported as ``"<program>: <error>"`` on stderr, exit status 1.  Anything else propagates.
+        built; default :data:`STARTUP_ERRORS`): reported as ``"<program>: <error>"`` on stderr, exit status 1.
+        Anything else propagates.
     stderr : text stream, optional
         Where the start-up error goes; default ``sys.stderr``.
 

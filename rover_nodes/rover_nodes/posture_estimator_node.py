@@ -45,26 +45,9 @@ disagreement exceeds its threshold or the newest ``/joint_states``, ``/imu`` or 
 
 Parameters
 ----------
-``geometry`` (string, read-only, default ``"fsrl"``)
-    Rover geometry: a preset (``fsrl``, ``lsr1``) or a geometry parameter file (``.yaml``).
-``contact_model`` (string, default ``"exact"``)
-    ``exact`` or ``plane`` (see :mod:`rover_model.kinematics`).
-``rate_hz`` (double, Hz, [0.1, 1000], default 20)
-    Most estimates per second.
-``suspension_warn_rad``, ``tilt_warn_rad`` (double, rad, [0, pi], default 0.05)
-    WARN thresholds of the disagreements.
-``odom_timeout_s`` (double, s, [0.01, 3600], default 1)
-    Odometry older than this is stale (ERROR); measurements older than this are not compared.
-``odom_origin_in_map`` (double[3], [m, m, rad], default [0, 0, 0])
-    Pose ``[x, y, yaw]`` of the ``odom`` frame in ``map``.
-``diagnostics_period_s`` (double, s, [0.05, 60], default 1)
-    Period of the ``/diagnostics`` status.
-``imu_time_constant_s`` (double, s, [0, 60], default 0.5)
-    Time constant of the accelerometer's low-pass filter (0: none).
-``imu_static_tolerance_m_s2`` (double, m/s^2, [0, 100], default 0.5)
-    The tilt is compared while the filtered specific force is within this of ``gravity_m_s2``.
-``gravity_m_s2`` (double, m/s^2, [0.1, 100], default 9.80665)
-    Magnitude of gravity where the rover drives.
+:data:`PARAMETERS` (ranges enforced by rclpy; a refused value changes nothing):
+
+{parameters}
 
 Run with ``ros2 run rover_nodes posture_estimator`` (or the colcon-installed executable), e.g.
 ``posture_estimator --ros-args -p geometry:=lsr1 -p contact_model:=plane``, or with the parameter file
@@ -81,20 +64,17 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Imu, JointState, PointCloud2
 
-from rover_model.attitude import GravityFilter, yaw_roll_pitch_rad
-from rover_model.body_pose import CONTACT_MODELS, BodyPosture, heading_rotation, solve_posture_at_body
+from rover_model.attitude import GravityFilter
+from rover_model.body_pose import CONTACT_MODELS, BodyPosture, solve_posture_at_body
 from rover_model.errors import OffMapError, RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
+from rover_model.odometry import map_pose_from_odometry
 from rover_model.terrain import Terrain
 from rover_model.units import STANDARD_GRAVITY_M_S2
 from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, imu_to_acceleration,
@@ -102,11 +82,12 @@ from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, imu_
                                        posture_to_joint_state, posture_to_pose_stamped, seconds_from_stamp)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (BASE_FRAME, DIAGNOSTICS_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_FRAME,
-                                     ODOM_TOPIC, POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, RELIABLE_QOS,
-                                     SENSOR_QOS, SUSPENSION_JOINTS, TERRAIN_QOS, TERRAIN_TOPIC)
+                                     ODOM_TOPIC, POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, SUSPENSION_JOINTS,
+                                     TERRAIN_TOPIC, create_publisher, create_subscription)
 from rover_msgs_py.node_runtime import run_node
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 
-__all__ = ["map_pose_from_odometry", "PostureEstimator", "POSTURE_DIAGNOSTIC_KEYS", "CONTACT_MODELS", "main"]
+__all__ = ["PARAMETERS", "PostureEstimator", "POSTURE_DIAGNOSTIC_KEYS", "CONTACT_MODELS", "main"]
 
 #: Keys of the ``"<node>: posture"`` status, in order.
 POSTURE_DIAGNOSTIC_KEYS = (
@@ -120,73 +101,37 @@ _LOG_THROTTLE_S = 5.0
 _NS_PER_S = 1e9
 
 
-# ------------------------------------------------------------------------------------------------ odometry
-def map_pose_from_odometry(position_m, orientation_xyzw, odom_origin_in_map) -> tuple[float, float, float]:
-    """The body's map pose ``(x_m, y_m, yaw_rad)`` from an odometry pose and the ``odom`` frame's map pose.
-
-    Parameters
-    ----------
-    position_m : array_like, shape (3,)
-        Body position in ``odom``, m (z is not used).
-    orientation_xyzw : array_like, shape (4,)
-        Body orientation in ``odom``; only its yaw (yaw-roll-pitch order) is used.
-    odom_origin_in_map : array_like, shape (3,)
-        ``[x_m, y_m, yaw_rad]`` of the ``odom`` frame in ``map``.
-
-    Returns
-    -------
-    x_m, y_m, yaw_rad : float
-        ``yaw_rad`` in [-pi, pi].
-    """
-    x0, y0, yaw0 = (float(v) for v in odom_origin_in_map)
-    yaw_odom = float(yaw_roll_pitch_rad(orientation_xyzw)[0])
-    xy = heading_rotation(yaw0) @ np.asarray(position_m, dtype=float)[:2] + (x0, y0)
-    return float(xy[0]), float(xy[1]), math.remainder(yaw_odom + yaw0, 2.0 * math.pi)
-
-
 # ------------------------------------------------------------------------------------------------- parameters
-@dataclass(frozen=True)
-class _Range:
-    low: float
-    high: float
-    unit: str
-    description: str
+def _three_numbers(value) -> None:
+    if len(value) != 3:
+        raise ValueError(f"odom_origin_in_map must be three finite numbers [x_m, y_m, yaw_rad]; got {list(value)!r}.")
 
 
-_FLOAT_PARAMETERS = {
-    "rate_hz": (20.0, _Range(0.1, 1000.0, "Hz", "most posture estimates per second")),
-    "suspension_warn_rad": (0.05, _Range(0.0, math.pi, "rad", "WARN above this largest difference between "
-                                                              "measured and estimated suspension angles")),
-    "tilt_warn_rad": (0.05, _Range(0.0, math.pi, "rad", "WARN above this difference between the "
-                                                        "accelerometer's and the estimated roll or pitch")),
-    "odom_timeout_s": (1.0, _Range(0.01, 3600.0, "s", "odometry older than this is stale (ERROR); older "
-                                                      "measurements are not compared")),
-    "diagnostics_period_s": (1.0, _Range(0.05, 60.0, "s", "period of the /diagnostics status")),
-    "imu_time_constant_s": (0.5, _Range(0.0, 60.0, "s", "time constant of the accelerometer low-pass filter "
-                                                        "(0: no filtering)")),
-    "imu_static_tolerance_m_s2": (0.5, _Range(0.0, 100.0, "m/s^2", "the tilt is compared while the filtered "
-                                                                   "specific force is within this of gravity")),
-    "gravity_m_s2": (STANDARD_GRAVITY_M_S2, _Range(0.1, 100.0, "m/s^2", "magnitude of gravity")),
-}
+#: The node's parameters.
+PARAMETERS = ParameterTable([
+    ParameterSpec("geometry", "fsrl", "rover geometry: preset (" + ", ".join(sorted(PRESETS)) + ") or geometry "
+                  "parameter file (.yaml)", read_only=True),
+    ParameterSpec("contact_model", "exact", "wheel-ground contact model of the kinematics: "
+                  + " or ".join(CONTACT_MODELS), choices=CONTACT_MODELS),
+    ParameterSpec("rate_hz", 20.0, "most posture estimates per second", unit="Hz", range=(0.1, 1000.0)),
+    ParameterSpec("suspension_warn_rad", 0.05, "WARN above this largest difference between measured and estimated "
+                  "suspension angles", unit="rad", range=(0.0, math.pi)),
+    ParameterSpec("tilt_warn_rad", 0.05, "WARN above this difference between the accelerometer's and the "
+                  "estimated roll or pitch", unit="rad", range=(0.0, math.pi)),
+    ParameterSpec("odom_timeout_s", 1.0, "odometry older than this is stale (ERROR); older measurements are not "
+                  "compared", unit="s", range=(0.01, 3600.0)),
+    ParameterSpec("diagnostics_period_s", 1.0, "period of the /diagnostics status", unit="s", range=(0.05, 60.0)),
+    ParameterSpec("imu_time_constant_s", 0.5, "time constant of the accelerometer low-pass filter (0: no "
+                  "filtering)", unit="s", range=(0.0, 60.0)),
+    ParameterSpec("imu_static_tolerance_m_s2", 0.5, "the tilt is compared while the filtered specific force is "
+                  "within this of gravity", unit="m/s^2", range=(0.0, 100.0)),
+    ParameterSpec("gravity_m_s2", STANDARD_GRAVITY_M_S2, "magnitude of gravity", unit="m/s^2", range=(0.1, 100.0)),
+    ParameterSpec("odom_origin_in_map", [0.0, 0.0, 0.0], "pose [x_m, y_m, yaw_rad] of the odom frame in the map "
+                  "frame", unit="m, m, rad", check=_three_numbers),
+])
+__doc__ = __doc__.replace("{parameters}", PARAMETERS.rst())
 _FILTER_PARAMETERS = ("imu_time_constant_s", "imu_static_tolerance_m_s2", "gravity_m_s2")
 _RESTART_PARAMETERS = ("contact_model", "odom_origin_in_map")  # a new value re-estimates the newest odometry
-
-
-def _check_parameter(parameter: Parameter) -> None:
-    """Raise ValueError with the reason if ``parameter`` has a value the node cannot use."""
-    name, value = parameter.name, parameter.value
-    if name in _FLOAT_PARAMETERS:
-        rng = _FLOAT_PARAMETERS[name][1]
-        if not (isinstance(value, float) and math.isfinite(value) and rng.low <= value <= rng.high):
-            raise ValueError(f"{name} must be a number of {rng.unit} in [{rng.low}, {rng.high}]; got {value!r}.")
-    elif name == "contact_model":
-        if value not in CONTACT_MODELS:
-            raise ValueError(f"contact_model must be one of {', '.join(CONTACT_MODELS)}; got {value!r}.")
-    elif name == "odom_origin_in_map":
-        values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
-        if values is None or len(values) != 3 or not all(
-                isinstance(v, float) and math.isfinite(v) for v in values):
-            raise ValueError(f"odom_origin_in_map must be three finite numbers [x_m, y_m, yaw_rad]; got {value!r}.")
 
 
 # -------------------------------------------------------------------------------------------------------- node
@@ -236,27 +181,16 @@ class PostureEstimator(Node):
         # Registered before declaring, so that launch-time values are validated too.
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.declare_parameter("geometry", "fsrl", ParameterDescriptor(
-            description="rover geometry: preset (" + ", ".join(sorted(PRESETS)) + ") or geometry parameter "
-                        "file (.yaml)", read_only=True))
-        self.declare_parameter("contact_model", "exact", ParameterDescriptor(
-            description="wheel-ground contact model of the kinematics: " + " or ".join(CONTACT_MODELS)))
-        for name, (default, rng) in _FLOAT_PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=f"{rng.description}, {rng.unit}, in [{rng.low}, {rng.high}]",
-                floating_point_range=[FloatingPointRange(from_value=rng.low, to_value=rng.high, step=0.0)]))
-        self.declare_parameter("odom_origin_in_map", [0.0, 0.0, 0.0], ParameterDescriptor(
-            description="pose [x_m, y_m, yaw_rad] of the odom frame in the map frame (m, m, rad)"))
+        PARAMETERS.declare(self)
         self._geometry, self._pending_geometry = self._pending_geometry, None
         self._filter = self._make_filter()
 
-        self._pose_pub = self.create_publisher(PoseStamped, POSTURE_TOPIC, RELIABLE_QOS)
-        self._joints_pub = self.create_publisher(JointState, POSTURE_JOINT_STATES_TOPIC, RELIABLE_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_QOS)
-        self.create_subscription(PointCloud2, TERRAIN_TOPIC, self._on_terrain, TERRAIN_QOS)
-        self.create_subscription(Odometry, ODOM_TOPIC, self._on_odometry, RELIABLE_QOS)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, RELIABLE_QOS)
-        self.create_subscription(Imu, IMU_TOPIC, self._on_imu, SENSOR_QOS)
+        self._pose_pub = create_publisher(self, POSTURE_TOPIC)
+        self._joints_pub = create_publisher(self, POSTURE_JOINT_STATES_TOPIC)
+        self._diagnostics_pub = create_publisher(self, DIAGNOSTICS_TOPIC)
+        for topic, callback in ((TERRAIN_TOPIC, self._on_terrain), (ODOM_TOPIC, self._on_odometry),
+                                (JOINT_STATES_TOPIC, self._on_joint_states), (IMU_TOPIC, self._on_imu)):
+            create_subscription(self, topic, callback)
         self._make_timers()
         self.get_logger().info(
             f"estimating the posture of geometry {self.get_parameter('geometry').value!r} with the "
@@ -269,15 +203,14 @@ class PostureEstimator(Node):
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse values the node cannot use, with the reason; load the geometry before accepting it."""
-        try:
-            for p in parameters:
-                if p.name == "geometry":
+        reason = PARAMETERS.refusal(parameters)
+        for p in parameters:
+            if not reason and p.name == "geometry":   # read-only: at start-up only
+                try:
                     self._pending_geometry = load_geometry(p.value)
-                else:
-                    _check_parameter(p)
-        except (ValueError, RoverModelError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+                except RoverModelError as error:
+                    reason = str(error)
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
         names = {p.name for p in parameters}
@@ -320,7 +253,7 @@ class PostureEstimator(Node):
         else:
             self.get_logger().warning(f"dropped a {topic} message: {error}", throttle_duration_sec=_LOG_THROTTLE_S)
 
-    def _on_terrain(self, msg: PointCloud2) -> None:
+    def _on_terrain(self, msg) -> None:
         try:
             terrain = pointcloud_to_terrain(msg, name="terrain")
         except MessageError as error:
@@ -336,7 +269,7 @@ class PostureEstimator(Node):
         if self._newest is not None and not self._odom_error:
             self._unsolved = True   # estimate the newest odometry again, on the new terrain
 
-    def _on_odometry(self, msg: Odometry) -> None:
+    def _on_odometry(self, msg) -> None:
         try:
             position, orientation, _, _ = odometry_to_arrays(msg, ODOM_FRAME, child_frame_id=BASE_FRAME)
             seconds_from_stamp(msg.header.stamp)
@@ -353,7 +286,7 @@ class PostureEstimator(Node):
         self._unsolved = False
         self._reject(ODOM_TOPIC, error, "error")
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, msg) -> None:
         if not any(name in SUSPENSION_JOINTS for name in msg.name):
             return   # a joint state of other joints (the wheels alone) is not for this node
         try:
@@ -365,7 +298,7 @@ class PostureEstimator(Node):
         self._bad_inputs.pop(JOINT_STATES_TOPIC, None)
         self._measured = (angles, self._now_ns())
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, msg) -> None:
         now = self._now_ns()
         try:
             acceleration = imu_to_acceleration(msg, BASE_FRAME)
@@ -423,7 +356,7 @@ class PostureEstimator(Node):
     def _age_s(self, received_ns: int | None, now_ns: int) -> float:
         return math.nan if received_ns is None else (now_ns - received_ns) / _NS_PER_S
 
-    def _status(self) -> DiagnosticStatus:
+    def _status(self):
         now = self._now_ns()
         timeout = self._param("odom_timeout_s")
         odom_age = self._age_s(None if self._newest is None else self._newest.received_ns, now)
@@ -511,8 +444,7 @@ class PostureEstimator(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    return run_node(PostureEstimator, "posture_estimator", args=args,
-                    startup_errors=(InvalidParameterValueException, InvalidParameterTypeException))
+    return run_node(PostureEstimator, "posture_estimator", args=args)
 
 
 if __name__ == "__main__":

@@ -40,13 +40,10 @@ import math
 import sys
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import InvalidParameterValueException
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import PointCloud2
 
 from rover_model import terrain as terrain_mod
 from rover_model.errors import RoverModelError
@@ -54,12 +51,12 @@ from rover_model.geometry import preset
 from rover_model.terrain import Terrain
 from rover_msgs_py.conversions import diagnostic_array, diagnostic_status, terrain_to_pointcloud
 from rover_msgs_py.errors import MessageError
-from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, MAP_FRAME, RELIABLE_QOS, TERRAIN_QOS,
-                                     TERRAIN_TOPIC)
+from rover_msgs_py.interface import DIAGNOSTICS_TOPIC, MAP_FRAME, TERRAIN_TOPIC, create_publisher
 from rover_msgs_py.node_runtime import run_node
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 
 __all__ = ["NAMED_TERRAINS", "MAX_TERRAIN_POINTS", "SPACING_MIN_M", "SPACING_MAX_M", "DIAGNOSTICS_PERIOD_S",
-           "named_terrain", "load_terrain", "TerrainServer", "main"]
+           "named_terrain", "load_terrain", "PARAMETERS", "TerrainServer", "main"]
 
 #: Terrains known by name; each is sized for the laboratory rover (``preset("fsrl")``) as in ``posture_demo``.
 NAMED_TERRAINS = ("step_then_slope", "flat", "slope", "side_slope", "step", "ditch", "mars", "rough")
@@ -231,6 +228,30 @@ def _existing_file(source: str) -> Path:
     return path
 
 
+def _terrain_source(value: str) -> None:
+    """Raise RoverModelError unless ``value`` is a named terrain or an existing file."""
+    if value not in NAMED_TERRAINS:
+        _existing_file(value)
+
+
+def _frame_name(value: str) -> None:
+    if not value.strip():
+        raise RoverModelError("frame_id must be a non-empty frame name.")
+
+
+#: The node's parameters.
+PARAMETERS = ParameterTable([
+    ParameterSpec("terrain", "step_then_slope",
+                  "named terrain (" + ", ".join(NAMED_TERRAINS) + ") or terrain file path (.npz .npy .csv .yaml); "
+                  "setting it reloads and republishes the terrain", check=_terrain_source),
+    ParameterSpec("spacing_m", terrain_mod.DEFAULT_SPACING_M, "grid spacing of named terrains and of files without "
+                  "one", unit="m", range=(SPACING_MIN_M, SPACING_MAX_M), low_exclusive=True),
+    ParameterSpec("seed", 0, "seed of the rough terrain", range=(0, _SEED_MAX)),
+    ParameterSpec("frame_id", MAP_FRAME, "frame of the terrain cloud (fixed world frame, REP 105)", read_only=True,
+                  check=_frame_name),
+])
+
+
 class TerrainServer(Node):
     """Publishes the terrain (latched) on ``/terrain`` and its status on ``/diagnostics``."""
 
@@ -246,24 +267,12 @@ class TerrainServer(Node):
         # Registered before declaring, so that launch-time values are validated too.
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.declare_parameter("terrain", "step_then_slope", ParameterDescriptor(
-            description="named terrain (" + ", ".join(NAMED_TERRAINS) + ") or terrain file path "
-                        "(.npz .npy .csv .yaml); setting it reloads and republishes the terrain"))
-        self.declare_parameter("spacing_m", terrain_mod.DEFAULT_SPACING_M, ParameterDescriptor(
-            description=f"grid spacing of named terrains and of files without one, m, in "
-                        f"({SPACING_MIN_M}, {SPACING_MAX_M}]",
-            floating_point_range=[FloatingPointRange(from_value=SPACING_MIN_M, to_value=SPACING_MAX_M,
-                                                     step=0.0)]))
-        self.declare_parameter("seed", 0, ParameterDescriptor(
-            description="seed of the rough terrain (non-negative integer)",
-            integer_range=[IntegerRange(from_value=0, to_value=_SEED_MAX, step=1)]))
-        self.declare_parameter("frame_id", MAP_FRAME, ParameterDescriptor(
-            description="frame of the terrain cloud (fixed world frame, REP 105)", read_only=True))
+        PARAMETERS.declare(self)
         self._declared = True
         self._frame_id = self.get_parameter("frame_id").value
 
-        self._terrain_pub = self.create_publisher(PointCloud2, TERRAIN_TOPIC, TERRAIN_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_QOS)
+        self._terrain_pub = create_publisher(self, TERRAIN_TOPIC)
+        self._diagnostics_pub = create_publisher(self, DIAGNOSTICS_TOPIC)
         values = self._values()
         try:
             self._adopt(load_terrain(values["terrain"], values["spacing_m"], values["seed"]), values["terrain"])
@@ -276,31 +285,19 @@ class TerrainServer(Node):
     # ------------------------------------------------------------------------------------------ parameters
     def _values(self, parameters: list[Parameter] = ()) -> dict:
         """The terrain parameters as they would be after setting ``parameters``."""
-        values = {name: self.get_parameter(name).value for name in _TERRAIN_PARAMETERS
-                  if self.has_parameter(name)}
-        values.update({p.name: p.value for p in parameters if p.name in _TERRAIN_PARAMETERS})
-        return values
+        return PARAMETERS.values(self, parameters)
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse values that cannot give a terrain; build the new terrain before accepting."""
         self._pending = None
-        try:
-            for p in parameters:
-                if p.name == "terrain":
-                    if p.value not in NAMED_TERRAINS:
-                        _existing_file(p.value)
-                elif p.name == "spacing_m":
-                    _spacing(p.value)
-                elif p.name == "seed":
-                    _seed(p.value)
-                elif p.name == "frame_id" and not str(p.value).strip():
-                    raise RoverModelError("frame_id must be a non-empty frame name.")
-            if self._declared and any(p.name in _TERRAIN_PARAMETERS for p in parameters):
-                values = self._values(parameters)
+        reason = PARAMETERS.refusal(parameters)
+        if not reason and self._declared and PARAMETERS.changed(parameters) & set(_TERRAIN_PARAMETERS):
+            values = self._values(parameters)
+            try:
                 self._pending = load_terrain(values["terrain"], values["spacing_m"], values["seed"])
-        except (RoverModelError, MessageError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+            except (RoverModelError, MessageError) as error:
+                reason = str(error)
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
         """Publish the terrain built by the validation once its parameters are set."""
@@ -340,8 +337,7 @@ class TerrainServer(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    return run_node(TerrainServer, "terrain_server", args=args,
-                    startup_errors=(InvalidParameterValueException,))
+    return run_node(TerrainServer, "terrain_server", args=args)
 
 
 if __name__ == "__main__":

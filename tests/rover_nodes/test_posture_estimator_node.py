@@ -52,21 +52,6 @@ def model():
     return m
 
 
-# ------------------------------------------------------------------------------------------------ pure functions
-def test_map_pose_from_odometry():
-    from rover_model.kinematics import quaternion_xyzw, rotation_matrix
-    from rover_nodes.posture_estimator_node import map_pose_from_odometry
-
-    q = quaternion_xyzw(rotation_matrix(0.3, 0.1, -0.2))
-    assert_allclose(map_pose_from_odometry([1.0, 2.0, 0.5], q, [0.0, 0.0, 0.0]), (1.0, 2.0, 0.3), atol=1e-15)
-    # odom turned by pi/2 and moved to (1, -1) in map: odom (1, 2) is map (1 - 2, -1 + 1).
-    assert_allclose(map_pose_from_odometry([1.0, 2.0, 0.0], q, [1.0, -1.0, math.pi / 2]),
-                    (-1.0, 0.0, 0.3 + math.pi / 2), atol=1e-15)
-    # The heading wraps to [-pi, pi].
-    assert_allclose(map_pose_from_odometry([0.0, 0.0, 0.0], quaternion_xyzw(rotation_matrix(3.0, 0, 0)),
-                                           [0.0, 0.0, 1.0])[2], 4.0 - 2 * math.pi, atol=1e-15)
-
-
 # --------------------------------------------------------------------------------------------------- processes
 @pytest.fixture
 def ros():
@@ -90,14 +75,17 @@ class Client(GraphClient):
         self.ros = ros
         iface = ros.iface
         self.poses, self.joints = [], []
-        self.node.create_subscription(ros.PoseStamped, iface.POSTURE_TOPIC, self.poses.append, iface.RELIABLE_QOS)
+        qos = {topic: spec.qos for topic, spec in iface.TOPICS.items()}   # the interface's profiles
+        self.node.create_subscription(ros.PoseStamped, iface.POSTURE_TOPIC, self.poses.append,
+                                      qos[iface.POSTURE_TOPIC])
         self.node.create_subscription(ros.JointState, iface.POSTURE_JOINT_STATES_TOPIC, self.joints.append,
-                                      iface.RELIABLE_QOS)
+                                      qos[iface.POSTURE_JOINT_STATES_TOPIC])
         self.watch_status("posture_estimator: posture")
-        self.terrain_pub = self.node.create_publisher(ros.PointCloud2, iface.TERRAIN_TOPIC, iface.TERRAIN_QOS)
-        self.odom_pub = self.node.create_publisher(ros.Odometry, iface.ODOM_TOPIC, iface.RELIABLE_QOS)
-        self.joints_pub = self.node.create_publisher(ros.JointState, iface.JOINT_STATES_TOPIC, iface.RELIABLE_QOS)
-        self.imu_pub = self.node.create_publisher(ros.Imu, iface.IMU_TOPIC, iface.SENSOR_QOS)
+        self.terrain_pub = self.node.create_publisher(ros.PointCloud2, iface.TERRAIN_TOPIC, qos[iface.TERRAIN_TOPIC])
+        self.odom_pub = self.node.create_publisher(ros.Odometry, iface.ODOM_TOPIC, qos[iface.ODOM_TOPIC])
+        self.joints_pub = self.node.create_publisher(ros.JointState, iface.JOINT_STATES_TOPIC,
+                                                     qos[iface.JOINT_STATES_TOPIC])
+        self.imu_pub = self.node.create_publisher(ros.Imu, iface.IMU_TOPIC, qos[iface.IMU_TOPIC])
 
     def wait_subscribed(self, process):
         pubs = (self.odom_pub, self.joints_pub, self.imu_pub)
