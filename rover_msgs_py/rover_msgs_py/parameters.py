@@ -17,7 +17,7 @@ from __future__ import annotations
 import array
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 from types import MappingProxyType
 from typing import Any
 
@@ -77,13 +77,14 @@ class ParameterSpec:
     low_exclusive : bool
         The range's lower end is excluded (rclpy's ranges include it; :meth:`refusal` excludes it).
     check : callable, optional
-        ``check(value)`` raises ``ValueError`` (the core's errors are ``ValueError``\\ s) with the reason if a
+        (This and the fields above it: keyword-only.) ``check(value)`` raises ``ValueError`` (the core's errors are ``ValueError``\\ s) with the reason if a
         value is not usable on its own (a file that does not exist, a name no factory knows).
     """
 
     name: str
     default: Any
     description: str
+    _: KW_ONLY
     unit: str = ""
     range: tuple[float, float] | None = None
     read_only: bool = False

@@ -1,14 +1,14 @@
-# Parameters of the traction_controller node (package rover_traction), every one at its default.
+# Parameters of the traction_controller node (package rover_nodes), every one at its default.
 # Units are in the names; ranges and meanings: `ros2 param describe /traction_controller <name>` or the
-# docstring of rover_nodes/traction_controller_node.py.
+# docstring of rover_nodes/traction_controller_node.py (its PARAMETERS).
 #
-#   ros2 run rover_traction traction_controller --ros-args \
-#     --params-file $(ros2 pkg prefix rover_traction)/share/rover_traction/config/traction_controller.yaml
+#   ros2 run rover_nodes traction_controller --ros-args \
+#     --params-file $(ros2 pkg prefix rover_nodes)/share/rover_nodes/config/traction_controller.yaml
 #
 # use_sim_time (declared by every node) is not listed: set it to true when a simulator publishes /clock.
 traction_controller:
   ros__parameters:
-    controller: fuzzy            # fuzzy | pi | off; settable at run time (bumpless)
+    controller: fuzzy            # a name of rover_traction.registry.CONTROLLER_NAMES; settable at run time
     geometry: fsrl               # preset (fsrl | lsr1) or geometry parameter file
     default_speed_m_s: 0.025     # desired speed before any /cmd_vel (0.5 rad/s on 0.05 m wheels)
     cmd_vel_timeout_s: 0.0       # 0: a /cmd_vel holds until the next

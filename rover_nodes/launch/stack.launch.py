@@ -21,14 +21,17 @@ from launch_ros.actions import Node
 from rover_msgs_py.node_runtime import default_discovery_range
 from rover_nodes.stack import (DEFAULT_CONTROLLER, DEFAULT_SCENARIO, StackOptions, scenario_task, stack_nodes,
                                   write_terrain)
+from rover_traction.registry import CONTROLLER_NAMES
+from rover_traction.tasks import TASK_NAMES
 
+# name, default, description, choices (None: any value)
 ARGUMENTS = (
-    ("scenario", DEFAULT_SCENARIO, "task of rover_traction.tasks to drive"),
-    ("controller", DEFAULT_CONTROLLER, "traction controller: fuzzy, pi or off"),
-    ("geometry", "fsrl", "rover geometry preset"),
-    ("lockstep", "false", "step the simulator as fast as the controller answers"),
-    ("real_time_factor", "1.0", "simulated seconds per wall second (without lockstep)"),
-    ("control_rate_hz", "100.0", "simulator and control rate, Hz"),
+    ("scenario", DEFAULT_SCENARIO, "task of rover_traction.tasks to drive", TASK_NAMES),
+    ("controller", DEFAULT_CONTROLLER, "traction controller", CONTROLLER_NAMES),
+    ("geometry", "fsrl", "rover geometry preset", None),
+    ("lockstep", "false", "step the simulator as fast as the controller answers", None),
+    ("real_time_factor", "1.0", "simulated seconds per wall second (without lockstep)", None),
+    ("control_rate_hz", "100.0", "simulator and control rate, Hz", None),
 )
 
 
@@ -53,7 +56,8 @@ def _nodes(context):
 def generate_launch_description():
     default_discovery_range()
     return LaunchDescription([
-        *(DeclareLaunchArgument(name, default_value=default, description=text)
-          for name, default, text in ARGUMENTS),
+        *(DeclareLaunchArgument(name, default_value=default, description=text,
+                                **({} if choices is None else {"choices": list(choices)}))
+          for name, default, text, choices in ARGUMENTS),
         OpaqueFunction(function=_nodes),
     ])

@@ -23,22 +23,16 @@ contact model changes.
 
 Forces
 ------
-:func:`estimate_forces`: the quasi-static response of the rover to the measured torques
-(:func:`rover_model.statics.planar_response`, thesis 4.2 on both sides, static friction ``mu_static`` and dynamic
-``mu_dynamic``) gives the normal forces N_i, the traction forces T_i and each wheel's state (stick, slip forward,
-slip backward, lifted); the lateral forces are those of the transverse compliance model of 3.2.3 (the ``SideLoads``
-of that response; the model spreads them over all six wheels, whatever their state). Slip ratio ``|T_i| / (mu_static
-N_i)`` (3-48: the share of the static friction the wheel uses; a slipping wheel carries ``mu_dynamic N_i``, so its
-state, not its ratio, tells that it slips); torque saturation ratio ``|tau_i| / tau_sat`` (3-47, ``tau_sat`` =
-``geometry.max_wheel_torque_nm``). The stability margin is the force-angle margin with top-heaviness of 3-46 (1 on
-flat ground, 0 at tip-over). The power is the winding power of the lab rover's six motors
-(:data:`rover_model.motor.FSRL_MOTORS`) for the measured torques (3-38 to 3-41); the energy integrates it over the
-joint states' stamps, each sample held until the next one; gaps longer than ``input_timeout_s`` and stamps that go
-backwards are not integrated.
+:func:`rover_model.force_estimate.estimate_forces`: the quasi-static response of the rover to the measured torques
+(thesis 4.2 on both sides, static friction ``mu_static`` and dynamic ``mu_dynamic``), the lateral forces of 3.2.3,
+the slip ratio (3-48) and torque saturation ratio (3-47, ``tau_sat`` = ``geometry.max_wheel_torque_nm``) of each
+wheel, the stability margin (3-46) and the winding power of the lab rover's six motors.  The energy integrates the
+power over the joint states' stamps (:class:`rover_model.energy.EnergyMeter`); gaps longer than ``input_timeout_s``
+and stamps that go backwards are not integrated.
 
 Topics
 ------
-Subscribed: ``/terrain`` (``TERRAIN_QOS``), ``/posture`` (``PoseStamped`` in ``map``, ``RELIABLE_QOS``),
+Subscribed: ``/terrain``, ``/posture`` (``PoseStamped`` in ``map``),
 ``/joint_states`` (wheel efforts = measured output torques, N m; wheel velocities, rad/s).  Published, at most
 ``rate_hz`` times a second and only when an input, a parameter or the fault state changed:
 ``/wheel_contacts/<wheel joint>`` (six ``WrenchStamped`` in the wheel's contact frame: ``force.z`` normal N,
@@ -51,12 +45,9 @@ stamp.  Every ``diagnostics_period_s``: ``/diagnostics`` with one status per whe
 ``stability_margin``, ``power_w``, ``energy_j``, then ``support_margin``, ``consistent``,
 ``orientation_error_rad``, ``net_force_x_n``, ``contact_model``, ``terrain``).
 
-Levels: a wheel is ERROR when it slips (state slip forward/backward, or slip ratio >= 1) or has lost contact
-(state lifted, or N <= 0), else WARN from slip ratio ``SLIP_WARN_RATIO`` (0.8) or torque ratio
-``TORQUE_WARN_RATIO`` (0.9) on, else OK.  The rover is ERROR at a stability margin <= ``stability_error_margin``,
-WARN at <= ``stability_warn_margin``, when no consistent contact state exists (the bogie cannot hold by itself,
-4.3.3) or when the pose's orientation differs from the solved posture's by more than
-:data:`ORIENTATION_WARN_RAD`; OK otherwise.
+Levels: those of :mod:`rover_model.health` for each wheel and for the rover (with the node's
+``stability_warn_margin`` and ``stability_error_margin``, and the angle between the pose's orientation and the
+solved posture's).
 
 Faults: no terrain, a malformed message, a pose off the map or without a posture, joint states without the six
 wheels or with non-finite values, an input older than ``input_timeout_s``.  Each is logged (again every
@@ -66,13 +57,11 @@ and zero slip ratios once, stamped with its clock, deletes the rover markers, an
 
 Parameters
 ----------
-``geometry`` (string, read-only, default ``fsrl``): a preset (``fsrl``, ``lsr1``) or a geometry parameter file
-(``.yaml``, as ``rover_model/config/geometry_lsr1.yaml``), the posture estimator's.
-``contact_model`` (``exact`` or ``plane``, the posture estimator's), ``mu_static``, ``mu_dynamic``
-(``0 <= mu_dynamic <= mu_static``), ``rate_hz``, ``force_arrow_scale_m_per_n``, ``terrain_marker_max_points``,
-``input_timeout_s``, ``stability_warn_margin``, ``stability_error_margin`` (<= the warn margin),
-``diagnostics_period_s``: ranges in :data:`PARAMETER_RANGES`, all settable at run time.  An invalid value is
-refused with a reason; at start-up it stops the node with the reason (exit status 1).
+:data:`PARAMETERS` (ranges enforced by rclpy), all but ``geometry`` settable at run time, with
+``mu_dynamic <= mu_static`` and ``stability_error_margin <= stability_warn_margin``.  An invalid value is refused
+with a reason; at start-up it stops the node with the reason (exit status 1):
+
+{parameters}
 
 Run with ``ros2 run rover_nodes force_estimator`` (or the colcon-installed executable), e.g.
 ``force_estimator --ros-args --params-file share/rover_nodes/config/force_estimator.yaml``.  Unless
@@ -89,22 +78,21 @@ from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rover_model.attitude import rotation_from_quaternion, yaw_roll_pitch_rad
+from rover_model.attitude import yaw_roll_pitch_rad
 from rover_model.body_pose import CONTACT_MODELS, solve_posture_at_body
-from rover_model.errors import OffMapError, RoverModelError, StaticsError
+from rover_model.energy import EnergyMeter
+from rover_model.errors import OffMapError, RoverModelError
+from rover_model.force_estimate import ForceEstimate, estimate_forces, motor_power_w
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
+from rover_model.health import Level, orientation_error_rad, rover_level, wheel_level
 from rover_model.kinematics import Posture
-from rover_model.motor import FSRL_MOTORS, power_for_output_torques_w
 from rover_model.planar import WheelState
-from rover_model.stability import EARTH_GRAVITY_M_S2, stability_margin
-from rover_model.statics import planar_response
+from rover_model.stability import stability_margin
 from rover_model.terrain import Terrain
 from rover_msgs_py import markers
 from rover_msgs_py.conversions import (contact_wrench, diagnostic_array, diagnostic_status, joint_state_to_wheels,
@@ -112,240 +100,52 @@ from rover_msgs_py.conversions import (contact_wrench, diagnostic_array, diagnos
                                        slip_to_message)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MAP_FRAME, MARKERS_TOPIC, N_WHEELS,
-                                     POSTURE_TOPIC, SLIP_WARN_RATIO, TERRAIN_TOPIC, TOPICS,
-                                     TORQUE_WARN_RATIO, WHEEL_CONTACT_TOPICS, WHEEL_DIAGNOSTIC_KEYS,
-                                     WHEEL_JOINTS, WHEEL_SLIP_TOPIC)
+                                     POSTURE_TOPIC, TERRAIN_TOPIC, TOPICS, WHEEL_CONTACT_TOPICS,
+                                     WHEEL_DIAGNOSTIC_KEYS, WHEEL_JOINTS, WHEEL_SLIP_TOPIC, create_publisher,
+                                     create_subscription)
 from rover_msgs_py.node_runtime import run_node
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 
-__all__ = ["CONTACT_MODELS", "SLIP_RATIO_CAP", "TERRAIN_MARKER_PERIOD_S", "ORIENTATION_WARN_RAD", "LOG_THROTTLE_S",
-           "PARAMETER_RANGES", "ForceEstimate", "EnergyMeter", "estimate_forces", "wheel_level",
-           "rover_level", "ForceEstimator", "main"]
+__all__ = ["CONTACT_MODELS", "TERRAIN_MARKER_PERIOD_S", "LOG_THROTTLE_S", "PARAMETERS", "ForceEstimator", "main"]
 
-#: Slip ratio reported for a wheel asked to carry traction at no load (the ratio is unbounded there).
-SLIP_RATIO_CAP = 1e3
 #: The terrain mesh is sent again this often, s, for displays that subscribe later.
 TERRAIN_MARKER_PERIOD_S = 5.0
-#: The rover status is WARN when the pose's orientation and the solved posture's differ by more than this, rad.
-ORIENTATION_WARN_RAD = 0.05
 #: A lasting fault is logged again this often, s.
 LOG_THROTTLE_S = 5.0
-#: Inclusive ranges of the numeric parameters: name -> (low, high, unit).
-PARAMETER_RANGES = {
-    "mu_static": (0.01, 2.0, "1"),
-    "mu_dynamic": (0.0, 2.0, "1"),
-    "rate_hz": (0.1, 100.0, "Hz"),
-    "force_arrow_scale_m_per_n": (1e-5, 1.0, "m/N"),
-    "terrain_marker_max_points": (markers.POINTS_PER_CELL, 2_000_000, "points"),
-    "input_timeout_s": (0.01, 3600.0, "s"),
-    "stability_warn_margin": (0.0, 1.0, "1"),
-    "stability_error_margin": (0.0, 1.0, "1"),
-    "diagnostics_period_s": (0.05, 60.0, "s"),
-}
 
-_DEFAULTS = {
-    "geometry": "fsrl",
-    "contact_model": "exact",
-    "mu_static": 0.6,
-    "mu_dynamic": 0.5,
-    "rate_hz": 20.0,
-    "force_arrow_scale_m_per_n": markers.DEFAULT_FORCE_ARROW_SCALE_M_PER_N,
-    "terrain_marker_max_points": markers.DEFAULT_TERRAIN_MAX_POINTS,
-    "input_timeout_s": 1.0,
-    "stability_warn_margin": 0.3,
-    "stability_error_margin": 0.1,
-    "diagnostics_period_s": 1.0,
-}
-_DESCRIPTIONS = {
-    "geometry": "rover geometry, the posture estimator's: a preset (" + ", ".join(sorted(PRESETS)) + ") or a "
-                "geometry parameter file (.yaml, RoverGeometry.save_yaml)",
-    "contact_model": "contact model of the posture solution (exact or plane), the posture estimator's",
-    "mu_static": "static friction coefficient under every wheel (slip ratio denominator, stick limit)",
-    "mu_dynamic": "dynamic friction coefficient: a slipping wheel carries mu_dynamic N (<= mu_static)",
-    "rate_hz": "largest rate of the wrench, slip and marker outputs",
-    "force_arrow_scale_m_per_n": "length of the force arrows per newton",
-    "terrain_marker_max_points": "point budget of the terrain mesh marker (6 points per drawn cell)",
-    "input_timeout_s": "a pose or joint state older than this is stale (ERROR, zero outputs)",
-    "stability_warn_margin": "rover status WARN at a stability margin (3-46) at or below this",
-    "stability_error_margin": "rover status ERROR at a stability margin (3-46) at or below this",
-    "diagnostics_period_s": "period of the /diagnostics statuses",
-}
+#: The node's parameters.
+PARAMETERS = ParameterTable([
+    ParameterSpec("geometry", "fsrl", "rover geometry, the posture estimator's: a preset (" + ", ".join(sorted(PRESETS))
+                  + ") or a geometry parameter file (.yaml, RoverGeometry.save_yaml)", read_only=True),
+    ParameterSpec("contact_model", "exact", "contact model of the posture solution, the posture estimator's",
+                  choices=CONTACT_MODELS),
+    ParameterSpec("mu_static", 0.6, "static friction coefficient under every wheel (slip ratio denominator, stick "
+                  "limit)", unit="1", range=(0.01, 2.0)),
+    ParameterSpec("mu_dynamic", 0.5, "dynamic friction coefficient: a slipping wheel carries mu_dynamic N (<= "
+                  "mu_static)", unit="1", range=(0.0, 2.0)),
+    ParameterSpec("rate_hz", 20.0, "largest rate of the wrench, slip and marker outputs", unit="Hz",
+                  range=(0.1, 100.0)),
+    ParameterSpec("force_arrow_scale_m_per_n", markers.DEFAULT_FORCE_ARROW_SCALE_M_PER_N,
+                  "length of the force arrows per newton", unit="m/N", range=(1e-5, 1.0)),
+    ParameterSpec("terrain_marker_max_points", markers.DEFAULT_TERRAIN_MAX_POINTS,
+                  "point budget of the terrain mesh marker (6 points per drawn cell)", unit="points",
+                  range=(markers.POINTS_PER_CELL, 2_000_000)),
+    ParameterSpec("input_timeout_s", 1.0, "a pose or joint state older than this is stale (ERROR, zero outputs)",
+                  unit="s", range=(0.01, 3600.0)),
+    ParameterSpec("stability_warn_margin", 0.3, "rover status WARN at a stability margin (3-46) at or below this",
+                  unit="1", range=(0.0, 1.0)),
+    ParameterSpec("stability_error_margin", 0.1, "rover status ERROR at a stability margin (3-46) at or below "
+                  "this (<= stability_warn_margin)", unit="1", range=(0.0, 1.0)),
+    ParameterSpec("diagnostics_period_s", 1.0, "period of the /diagnostics statuses", unit="s", range=(0.05, 60.0)),
+])
+__doc__ = __doc__.replace("{parameters}", PARAMETERS.rst())
+
 _WAITING = {topic: f"no {what} received on {topic}" for topic, what in (
     (TERRAIN_TOPIC, "terrain"), (POSTURE_TOPIC, "pose"), (JOINT_STATES_TOPIC, "joint state"))}
 _STATE_NAMES = {WheelState.STICK: "stick", WheelState.SLIP_FORWARD: "slip_forward",
                 WheelState.SLIP_BACKWARD: "slip_backward", WheelState.LIFTED: "lifted"}
-
-
-# ------------------------------------------------------------------------------------------------ pure functions
-@dataclass(frozen=True)
-class ForceEstimate:
-    """Forces, ratios, stability and power of the rover for measured wheel torques (arrays in wheel order).
-
-    Attributes
-    ----------
-    normal_forces_n, traction_forces_n, lateral_forces_n : ndarray (6,)
-        N_i, T_i (forward positive) and the lateral force (along y'', left positive), N.
-    drive_torques_nm : ndarray (6,)
-        The measured wheel torques, N m.
-    wheel_states : ndarray of int (6,)
-        :class:`rover_model.planar.WheelState` values.
-    slip_ratios : ndarray (6,)
-        ``|T_i| / (mu_static N_i)`` (3-48); 0 for an unloaded wheel without traction, :data:`SLIP_RATIO_CAP` for
-        one with traction.
-    torque_ratios : ndarray (6,)
-        ``|tau_i| / tau_sat`` (3-47).
-    consistent : bool
-        Both sides found a consistent contact state (else the least-violation answer is reported).
-    net_force_x_n : float
-        Net force along x'' on the rover; positive accelerates it forward, N.
-    stability_margin : float
-        Force-angle margin with top-heaviness (3-46).
-    support_margin : float
-        Support polygon margin (3-43).
-    motor_power_w : ndarray (6,)
-        Winding power of each motor, W.
-    power_w : float
-        Their sum, W.
-    """
-
-    normal_forces_n: np.ndarray
-    traction_forces_n: np.ndarray
-    lateral_forces_n: np.ndarray
-    drive_torques_nm: np.ndarray
-    wheel_states: np.ndarray
-    slip_ratios: np.ndarray
-    torque_ratios: np.ndarray
-    consistent: bool
-    net_force_x_n: float
-    stability_margin: float
-    support_margin: float
-    motor_power_w: np.ndarray
-    power_w: float
-
-
-def estimate_forces(geometry: RoverGeometry, posture: Posture, torques_nm, *, mu_static: float,
-                    mu_dynamic: float, margins=None, motors=FSRL_MOTORS) -> ForceEstimate:
-    """Quasi-static forces and the thesis's evaluation measures for measured wheel torques (module docstring).
-
-    Parameters
-    ----------
-    geometry : rover_model.geometry.RoverGeometry
-    posture : rover_model.kinematics.Posture
-    torques_nm : array_like, shape (6,)
-        Measured wheel output torques, N m, wheel order (positive drives forward).
-    mu_static, mu_dynamic : float
-        Friction coefficients, ``0 <= mu_dynamic <= mu_static``, ``mu_static > 0``.
-    margins : rover_model.stability.StabilityMargins, optional
-        ``stability_margin(posture, geometry)`` if already computed (it depends on the posture only).
-    motors : sequence of 6 rover_model.motor.MotorParams
-        Wheel motors for the power (the lab rover's by default).
-
-    Returns
-    -------
-    ForceEstimate
-
-    Raises
-    ------
-    rover_model.errors.StaticsError
-        For invalid torques or friction, or non-finite forces (a singular configuration).
-    """
-    tau = np.asarray(torques_nm, dtype=np.float64)
-    response = planar_response(geometry, posture, tau, mu_static=mu_static, mu_dynamic=mu_dynamic)
-    normal = np.asarray(response.normal_forces_n, dtype=np.float64)
-    traction = np.asarray(response.traction_forces_n, dtype=np.float64)
-    lateral = np.asarray(response.loads.lateral_forces_n, dtype=np.float64)[0]
-    if not (np.all(np.isfinite(normal)) and np.all(np.isfinite(traction)) and np.all(np.isfinite(lateral))):
-        raise StaticsError("the quasi-static response has non-finite forces (a singular configuration of the "
-                           "rocker-bogie, B-8/B-9); no estimate at this posture")
-    tiny = 1e-9 * geometry.total_mass_kg * EARTH_GRAVITY_M_S2
-    loaded = normal > tiny
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slip = np.where(loaded, np.abs(traction) / (mu_static * normal),
-                        np.where(np.abs(traction) <= tiny, 0.0, SLIP_RATIO_CAP))
-    slip = np.minimum(slip, SLIP_RATIO_CAP)
-    if margins is None:
-        margins = stability_margin(posture, geometry)
-    motor_power = np.asarray(power_for_output_torques_w(motors, tau), dtype=np.float64)
-    return ForceEstimate(
-        normal_forces_n=normal, traction_forces_n=traction, lateral_forces_n=lateral, drive_torques_nm=tau.copy(),
-        wheel_states=np.asarray(response.wheel_states, dtype=int), slip_ratios=slip,
-        torque_ratios=np.abs(tau) / geometry.max_wheel_torque_nm, consistent=bool(response.consistent),
-        net_force_x_n=float(response.net_force_x_n), stability_margin=float(margins.force_angle_margin),
-        support_margin=float(margins.support_margin), motor_power_w=motor_power, power_w=float(motor_power.sum()))
-
-
-def wheel_level(estimate: ForceEstimate, wheel: int) -> tuple[bytes, str]:
-    """Diagnostic level and summary of one wheel (rules in the module docstring).
-
-    Returns
-    -------
-    level : bytes
-        ``DiagnosticStatus.OK``, ``WARN`` or ``ERROR``.
-    message : str
-    """
-    state = WheelState(int(estimate.wheel_states[wheel]))
-    slip = float(estimate.slip_ratios[wheel])
-    torque = float(estimate.torque_ratios[wheel])
-    errors, warnings = [], []
-    if state in (WheelState.SLIP_FORWARD, WheelState.SLIP_BACKWARD):
-        errors.append("slipping " + ("forward" if state == WheelState.SLIP_FORWARD else "backward"))
-    elif slip >= 1.0:
-        errors.append(f"at the slip limit (slip ratio {slip:.3g})")
-    if state == WheelState.LIFTED or estimate.normal_forces_n[wheel] <= 0.0:
-        errors.append("lost contact")
-    if not errors and slip >= SLIP_WARN_RATIO:
-        warnings.append(f"slip ratio {slip:.3g} >= {SLIP_WARN_RATIO}")
-    if torque >= TORQUE_WARN_RATIO:
-        warnings.append(f"torque at {torque:.3g} of saturation (>= {TORQUE_WARN_RATIO})")
-    if errors:
-        return DiagnosticStatus.ERROR, "; ".join(errors + warnings)
-    if warnings:
-        return DiagnosticStatus.WARN, "; ".join(warnings)
-    return DiagnosticStatus.OK, "holding"
-
-
-def rover_level(estimate: ForceEstimate, *, warn_margin: float, error_margin: float,
-                orientation_error_rad: float = 0.0) -> tuple[bytes, str]:
-    """Diagnostic level and summary of the rover (rules in the module docstring)."""
-    margin = estimate.stability_margin
-    errors, warnings = [], []
-    if not margin > error_margin:  # NaN (no support polygon) counts as unstable
-        errors.append(f"stability margin {margin:.3g} <= {error_margin:g}")
-    elif margin <= warn_margin:
-        warnings.append(f"stability margin {margin:.3g} <= {warn_margin:g}")
-    if not estimate.consistent:
-        warnings.append("no consistent contact state (the least-violation one is reported)")
-    if orientation_error_rad > ORIENTATION_WARN_RAD:
-        warnings.append(f"the pose's orientation is {orientation_error_rad:.3g} rad from the solved posture's")
-    if errors:
-        return DiagnosticStatus.ERROR, "; ".join(errors + warnings)
-    if warnings:
-        return DiagnosticStatus.WARN, "; ".join(warnings)
-    return DiagnosticStatus.OK, f"stability margin {margin:.3g}"
-
-
-class EnergyMeter:
-    """Energy of a power signal sampled at message stamps; each sample is held until the next stamp.
-
-    Parameters
-    ----------
-    max_gap_s : float
-        Intervals longer than this (the input was stale) are not integrated, s.
-    """
-
-    def __init__(self, max_gap_s: float = math.inf) -> None:
-        self.max_gap_s = float(max_gap_s)
-        self.energy_j = 0.0
-        self.samples = 0
-        self._last: tuple[float, float] | None = None
-
-    def add(self, time_s: float, power_w: float) -> None:
-        """Add a sample: power ``power_w`` (W) from stamp ``time_s`` (s) on; a stamp that goes back restarts."""
-        if self._last is not None:
-            dt = time_s - self._last[0]
-            if 0.0 < dt <= self.max_gap_s:
-                self.energy_j += self._last[1] * dt
-        self._last = (float(time_s), float(power_w))
-        self.samples += 1
+#: The diagnostic level of each health level.
+_LEVELS = {Level.OK: DiagnosticStatus.OK, Level.WARN: DiagnosticStatus.WARN, Level.ERROR: DiagnosticStatus.ERROR}
 
 
 # ------------------------------------------------------------------------------------------------------- node
@@ -364,12 +164,6 @@ class _Wheels:
     received_ns: int
 
 
-def _angle_between(r1: np.ndarray, r2: np.ndarray) -> float:
-    """Rotation angle between two rotation matrices, rad."""
-    c = (float(np.trace(r1.T @ r2)) - 1.0) / 2.0
-    return math.acos(min(1.0, max(-1.0, c)))
-
-
 class ForceEstimator(Node):
     """Estimates the wheel forces of the rover from its pose and measured torques; diagnostics and markers."""
 
@@ -380,10 +174,9 @@ class ForceEstimator(Node):
         # Registered before declaring, so that launch-time values are validated too.
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        for name, default in _DEFAULTS.items():
-            self.declare_parameter(name, default, self._descriptor(name))
+        PARAMETERS.declare(self)
         self._declared = True
-        self._p = {name: self.get_parameter(name).value for name in _DEFAULTS}
+        self._p = dict(PARAMETERS.values(self))
         self.geometry = self._pending_geometry
 
         self._terrain: Terrain | None = None
@@ -409,17 +202,13 @@ class ForceEstimator(Node):
         self._markers_cleared = False
         self._energy = EnergyMeter(self._p["input_timeout_s"])
 
-        self._wrench_pubs = [self.create_publisher(TOPICS[t].msg_type, t, TOPICS[t].qos)
-                             for t in WHEEL_CONTACT_TOPICS]
-        self._slip_pub = self.create_publisher(TOPICS[WHEEL_SLIP_TOPIC].msg_type, WHEEL_SLIP_TOPIC,
-                                               TOPICS[WHEEL_SLIP_TOPIC].qos)
-        self._markers_pub = self.create_publisher(TOPICS[MARKERS_TOPIC].msg_type, MARKERS_TOPIC,
-                                                  TOPICS[MARKERS_TOPIC].qos)
-        self._diagnostics_pub = self.create_publisher(TOPICS[DIAGNOSTICS_TOPIC].msg_type, DIAGNOSTICS_TOPIC,
-                                                      TOPICS[DIAGNOSTICS_TOPIC].qos)
+        self._wrench_pubs = [create_publisher(self, topic) for topic in WHEEL_CONTACT_TOPICS]
+        self._slip_pub = create_publisher(self, WHEEL_SLIP_TOPIC)
+        self._markers_pub = create_publisher(self, MARKERS_TOPIC)
+        self._diagnostics_pub = create_publisher(self, DIAGNOSTICS_TOPIC)
         for topic, callback in ((TERRAIN_TOPIC, self._on_terrain), (POSTURE_TOPIC, self._on_pose),
                                 (JOINT_STATES_TOPIC, self._on_joint_state)):
-            self.create_subscription(TOPICS[topic].msg_type, topic, callback, TOPICS[topic].qos)
+            create_subscription(self, topic, callback)
         # Timers on the steady clock: rate_hz is a budget of wall time (a lockstep simulation running faster than
         # real time must not make the node solve more often), and a paused /clock must not silence the status.
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -432,43 +221,22 @@ class ForceEstimator(Node):
             f"{self._p['mu_dynamic']:g}")
 
     # ------------------------------------------------------------------------------------------ parameters
-    @staticmethod
-    def _descriptor(name: str) -> ParameterDescriptor:
-        if name == "geometry":
-            return ParameterDescriptor(description=_DESCRIPTIONS[name], read_only=True)
-        if name == "contact_model":
-            return ParameterDescriptor(description=f"{_DESCRIPTIONS[name]}: one of {', '.join(CONTACT_MODELS)}")
-        low, high, unit = PARAMETER_RANGES[name]
-        text = f"{_DESCRIPTIONS[name]}, {unit}, in [{low:g}, {high:g}]"
-        if isinstance(_DEFAULTS[name], int):
-            return ParameterDescriptor(description=text, integer_range=[
-                IntegerRange(from_value=int(low), to_value=int(high), step=1)])
-        return ParameterDescriptor(description=text, floating_point_range=[
-            FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)])
-
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse values that cannot be used, alone or with the others (declared ones so far), with the reason."""
-        values = {name: self.get_parameter(name).value for name in _DEFAULTS if self.has_parameter(name)}
+        reason = PARAMETERS.refusal(parameters)
         for p in parameters:
-            reason = _invalid_reason(p)
             if not reason and p.name == "geometry":  # read-only: only at declaration
                 try:
                     self._pending_geometry = load_geometry(p.value)
                 except RoverModelError as error:
                     reason = str(error)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            if p.name in _DEFAULTS:
-                values[p.name] = p.value
-        reason = _combination_reason(values)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
+        reason = reason or _combination_reason(PARAMETERS.values(self, parameters))
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
         if not self._declared:
             return
-        names = {p.name for p in parameters if p.name in _DEFAULTS}
+        names = PARAMETERS.changed(parameters)
         if not names:
             return
         self._p.update({name: self.get_parameter(name).value for name in names})
@@ -520,8 +288,7 @@ class ForceEstimator(Node):
         else:
             self._wheels = _Wheels(velocities, efforts, msg.header.stamp, self._now_ns())
             self._wheels_fault = ""
-            power = float(np.sum(power_for_output_torques_w(FSRL_MOTORS, efforts)))
-            self._energy.add(stamp_s, power)
+            self._energy.add(stamp_s, float(np.sum(motor_power_w(efforts))))
         self._changed = True
 
     # ------------------------------------------------------------------------------------------ estimation
@@ -561,8 +328,7 @@ class ForceEstimator(Node):
         else:
             self._posture, self._margins, self._posture_fault = posture, margins, ""
             self._offset_m = solution.offset_m
-            self._orientation_error_rad = _angle_between(rotation_from_quaternion(pose.quaternion_xyzw),
-                                                         np.asarray(posture.rotation))
+            self._orientation_error_rad = orientation_error_rad(pose.quaternion_xyzw, posture)
         return self._posture_fault
 
     def _update(self) -> None:
@@ -618,7 +384,7 @@ class ForceEstimator(Node):
             pub.publish(contact_wrench(i, e.normal_forces_n[i], e.traction_forces_n[i], e.lateral_forces_n[i],
                                        e.drive_torques_nm[i], stamp))
         self._slip_pub.publish(slip_to_message(e.slip_ratios))
-        levels = [wheel_level(e, i)[0] for i in range(N_WHEELS)]
+        levels = [_LEVELS[wheel_level(e, i)[0]] for i in range(N_WHEELS)]
         array = markers.rover_markers(self.geometry, self._posture, stamp, normal_forces_n=e.normal_forces_n,
                                       traction_forces_n=e.traction_forces_n, wheel_levels=levels,
                                       force_arrow_scale_m_per_n=self._p["force_arrow_scale_m_per_n"])
@@ -676,7 +442,7 @@ class ForceEstimator(Node):
             velocities = self._wheels.velocities_rad_s
             for i, joint in enumerate(WHEEL_JOINTS):
                 level, message = wheel_level(e, i)
-                statuses.append(diagnostic_status(f"{node}: {joint}", level, message, {
+                statuses.append(diagnostic_status(f"{node}: {joint}", _LEVELS[level], message, {
                     "normal_force_n": float(e.normal_forces_n[i]), "traction_force_n": float(e.traction_forces_n[i]),
                     "slip_ratio": float(e.slip_ratios[i]), "torque_saturation_ratio": float(e.torque_ratios[i]),
                     "lateral_force_n": float(e.lateral_forces_n[i]), "drive_torque_nm": float(e.drive_torques_nm[i]),
@@ -685,7 +451,7 @@ class ForceEstimator(Node):
             level, message = rover_level(e, warn_margin=self._p["stability_warn_margin"],
                                          error_margin=self._p["stability_error_margin"],
                                          orientation_error_rad=self._orientation_error_rad)
-            statuses.append(diagnostic_status(f"{node}: rover", level, message, {
+            statuses.append(diagnostic_status(f"{node}: rover", _LEVELS[level], message, {
                 "stability_margin": e.stability_margin, "power_w": e.power_w, "energy_j": self._energy.energy_j,
                 "support_margin": e.support_margin, "consistent": e.consistent,
                 "orientation_error_rad": self._orientation_error_rad, "net_force_x_n": e.net_force_x_n,
@@ -694,20 +460,6 @@ class ForceEstimator(Node):
 
 
 # ------------------------------------------------------------------------------------------------ validation
-def _invalid_reason(p: Parameter) -> str:
-    """Why a single parameter value is refused ('' if it is acceptable)."""
-    if p.name == "contact_model":
-        if p.value not in CONTACT_MODELS:
-            return f"contact_model must be one of {', '.join(CONTACT_MODELS)}; got {p.value!r}."
-    elif p.name in PARAMETER_RANGES:
-        low, high, unit = PARAMETER_RANGES[p.name]
-        value = p.value
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or not low <= value <= high:
-            return f"{p.name} must be a number in [{low:g}, {high:g}] {unit}; got {value!r}."
-    return ""
-
-
 def _combination_reason(values: dict) -> str:
     """Why a set of parameter values is refused as a whole ('' if it is acceptable)."""
     if "mu_dynamic" in values and "mu_static" in values and values["mu_dynamic"] > values["mu_static"]:
@@ -722,8 +474,7 @@ def _combination_reason(values: dict) -> str:
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    return run_node(ForceEstimator, "force_estimator", args=args,
-                    startup_errors=(InvalidParameterValueException, InvalidParameterTypeException))
+    return run_node(ForceEstimator, "force_estimator", args=args)
 
 
 if __name__ == "__main__":

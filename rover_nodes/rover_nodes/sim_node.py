@@ -59,7 +59,11 @@ Services
 
 Parameters
 ----------
-See :data:`PARAMETERS` (names, defaults, units, ranges) and ``config/sim.yaml``.  The model parameters
+:data:`PARAMETERS` (ranges enforced by rclpy; ``config/sim.yaml`` lists them at their defaults):
+
+{parameters}
+
+The model parameters
 (:data:`MODEL_PARAMETERS`) build a new simulator when set: the value is refused with the reason if it cannot,
 and otherwise the trial restarts on the new model as ``/sim/reset`` restarts it.  The pacing parameters apply at
 once; ``start_paused`` is read-only.  At start-up, a value that cannot give a simulator stops the node with the
@@ -76,18 +80,14 @@ import math
 import sys
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -97,14 +97,16 @@ from rover_msgs_py.conversions import (clock_message, command_to_torques, diagno
                                        imu_message, odometry_message, rover_joint_state, stamp_from_seconds)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GROUND_TRUTH_POSE_TOPIC, IMU_TOPIC,
-                                     JOINT_STATES_TOPIC, MAP_FRAME, N_WHEELS, ODOM_TOPIC, SERVICES,
-                                     SIM_DIAGNOSTIC_KEYS, SIM_PAUSE_SERVICE, SIM_RESET_SERVICE,
-                                     SIM_WATCHDOG_STATES, TOPICS, WHEEL_EFFORT_COMMAND_TOPIC)
-from rover_msgs_py.node_runtime import run_node
+                                     JOINT_STATES_TOPIC, MAP_FRAME, N_WHEELS, ODOM_TOPIC, SIM_DIAGNOSTIC_KEYS,
+                                     SIM_PAUSE_SERVICE, SIM_RESET_SERVICE, SIM_WATCHDOG_STATES,
+                                     WHEEL_EFFORT_COMMAND_TOPIC, create_publisher, create_service,
+                                     create_subscription)
+from rover_msgs_py.node_runtime import STARTUP_ERRORS, run_node
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 from rover_traction.simulation import (TASK_NAMES, Outcome, Randomisation, RoverSimulator, SensorParams,
                                        make_task)
 
-__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_DEFAULTS", "MODEL_PARAMETERS", "ON_FINISH_CHOICES",
+__all__ = ["PARAMETERS", "PARAMETER_DEFAULTS", "MODEL_PARAMETERS", "ON_FINISH_CHOICES",
            "DIAGNOSTICS_PERIOD_S", "SimConfigurationError", "build_simulator", "yaw_quaternion_xyzw",
            "CommandWatchdog", "PacingMeter", "SimNode", "main"]
 
@@ -131,114 +133,59 @@ class SimConfigurationError(RuntimeError):
 
 
 # ------------------------------------------------------------------------------------------------------ parameters
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One parameter of the node.
-
-    Attributes
-    ----------
-    name : str
-    default : bool, int, float or str
-        Default value (its Python type is the parameter type).
-    description : str
-        Meaning and unit.
-    range : tuple of two numbers, optional
-        Inclusive range of a number.
-    read_only : bool
-        Set once at start-up.
-    """
-
-    name: str
-    default: Any
-    description: str
-    range: tuple | None = None
-    read_only: bool = False
-
-    def descriptor(self) -> ParameterDescriptor:
-        """The ``ParameterDescriptor`` the node declares this parameter with."""
-        text = self.description
-        if self.range is not None:
-            text += f", in [{self.range[0]}, {self.range[1]}]"
-        d = ParameterDescriptor(description=text, read_only=self.read_only)
-        if self.range is not None and isinstance(self.default, float):
-            d.floating_point_range = [FloatingPointRange(from_value=float(self.range[0]),
-                                                         to_value=float(self.range[1]), step=0.0)]
-        elif self.range is not None and isinstance(self.default, int) and not isinstance(self.default, bool):
-            d.integer_range = [IntegerRange(from_value=int(self.range[0]), to_value=int(self.range[1]), step=1)]
-        return d
-
-
 _DEFAULT_SENSORS = SensorParams()
 
 #: Every parameter of the node, in declaration order.
-PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec("scenario", "step_then_slope",
-                  "task of rover_traction.tasks (" + ", ".join(TASK_NAMES) + ")"),
-    ParameterSpec("custom_slope_deg", 20.0, "slope of the custom scenario after its step, degrees (0: none)",
-                  (0.0, 45.0)),
-    ParameterSpec("custom_step_height_m", 0.0762, "step of the custom scenario, m (0: none)", (0.0, 0.3)),
-    ParameterSpec("geometry", "fsrl", "rover geometry preset (" + ", ".join(sorted(PRESETS)) + ")"),
-    ParameterSpec("mu_static", 0.0, "static wheel-ground friction coefficient (0: the scenario's own)",
-                  (0.0, 5.0)),
+PARAMETERS = ParameterTable([
+    ParameterSpec("scenario", "step_then_slope", "task of rover_traction.tasks", choices=TASK_NAMES),
+    ParameterSpec("custom_slope_deg", 20.0, "slope of the custom scenario after its step (0: none)", unit="deg",
+                  range=(0.0, 45.0)),
+    ParameterSpec("custom_step_height_m", 0.0762, "step of the custom scenario (0: none)", unit="m",
+                  range=(0.0, 0.3)),
+    ParameterSpec("geometry", "fsrl", "rover geometry preset", choices=tuple(sorted(PRESETS))),
+    ParameterSpec("mu_static", 0.0, "static wheel-ground friction coefficient (0: the scenario's own)", unit="1",
+                  range=(0.0, 5.0)),
     ParameterSpec("mu_dynamic", 0.0, "dynamic wheel-ground friction coefficient, <= mu_static (0: the "
-                  "scenario's own)", (0.0, 5.0)),
-    ParameterSpec("seed", 0, "seed of the randomisation and of the sensor noise", (0, _SEED_MAX)),
+                  "scenario's own)", unit="1", range=(0.0, 5.0)),
+    ParameterSpec("seed", 0, "seed of the randomisation and of the sensor noise", range=(0, _SEED_MAX)),
     ParameterSpec("randomise", False, "randomise friction, start and motors around nominal (rover_traction "
                   "Randomisation); false: the nominal rover"),
     ParameterSpec("tach_noise_sd_rad_s", _DEFAULT_SENSORS.tach_noise_sd_rad_s,
-                  "standard deviation of the tachometer noise, rad/s", (0.0, 10.0)),
+                  "standard deviation of the tachometer noise", unit="rad/s", range=(0.0, 10.0)),
     ParameterSpec("tach_resolution_rad_s", _DEFAULT_SENSORS.tach_resolution_rad_s,
-                  "quantisation step of the tachometers, rad/s (0: none)", (0.0, 1.0)),
+                  "quantisation step of the tachometers (0: none)", unit="rad/s", range=(0.0, 1.0)),
     ParameterSpec("tach_rate_hz", _DEFAULT_SENSORS.tach_rate_hz,
-                  "tachometer sample rate, Hz (readings held in between)", (1.0, 10000.0)),
+                  "tachometer sample rate (readings held in between)", unit="Hz", range=(1.0, 10000.0)),
     ParameterSpec("pot_noise_sd_rad", _DEFAULT_SENSORS.pot_noise_sd_rad,
-                  "standard deviation of the suspension potentiometer noise, rad", (0.0, 0.5)),
+                  "standard deviation of the suspension potentiometer noise", unit="rad", range=(0.0, 0.5)),
     ParameterSpec("accel_noise_sd_m_s2", _DEFAULT_SENSORS.accel_noise_sd_m_s2,
-                  "standard deviation of the accelerometer noise, m/s^2", (0.0, 10.0)),
-    ParameterSpec("control_rate_hz", 100.0, "control (and integration) rate: one step per period, Hz",
-                  (1.0, 1000.0)),
-    ParameterSpec("real_time_factor", 1.0, "simulated seconds per wall second in real-time mode",
-                  (0.01, 100.0)),
+                  "standard deviation of the accelerometer noise", unit="m/s^2", range=(0.0, 10.0)),
+    ParameterSpec("control_rate_hz", 100.0, "control (and integration) rate: one step per period", unit="Hz",
+                  range=(1.0, 1000.0)),
+    ParameterSpec("real_time_factor", 1.0, "simulated seconds per wall second in real-time mode", unit="1",
+                  range=(0.01, 100.0)),
     ParameterSpec("lockstep", False, "step on each command (as fast as the controller answers) instead of on a "
                   "wall-clock timer"),
-    ParameterSpec("command_timeout_s", 0.1, "commands older than this (simulated s) give zero torques",
-                  (0.001, 10.0)),
-    ParameterSpec("lockstep_timeout_s", 1.0, "in lockstep, wall seconds to wait for the controller's answer "
-                  "before stepping with zero torques", (0.001, 60.0)),
+    ParameterSpec("command_timeout_s", 0.1, "commands older than this (simulated time) give zero torques",
+                  unit="s", range=(0.001, 10.0)),
+    ParameterSpec("lockstep_timeout_s", 1.0, "in lockstep, wall time to wait for the controller's answer before "
+                  "stepping with zero torques", unit="s", range=(0.001, 60.0)),
     ParameterSpec("start_paused", False, "start paused (resume with /sim/pause false)", read_only=True),
     ParameterSpec("on_finish", "hold", "when the trial ends: hold (stop and keep reporting the outcome) or "
-                  "reset (restart the trial)"),
-    ParameterSpec("clock_period_s", 0.0, "simulated seconds between /clock messages (0: every step); every "
-                  "sample's stamp is exact whatever this is, only the nodes' clocks advance in these steps",
-                  (0.0, 1.0)),
-)
+                  "reset (restart the trial)", choices=ON_FINISH_CHOICES),
+    ParameterSpec("clock_period_s", 0.0, "simulated time between /clock messages (0: every step); every sample's "
+                  "stamp is exact whatever this is, only the nodes' clocks advance in these steps", unit="s",
+                  range=(0.0, 1.0)),
+])
+__doc__ = __doc__.replace("{parameters}", PARAMETERS.rst())
 #: Default value of every parameter by name.
-PARAMETER_DEFAULTS: Mapping[str, Any] = MappingProxyType({p.name: p.default for p in PARAMETERS})
+PARAMETER_DEFAULTS: Mapping[str, Any] = PARAMETERS.defaults
 #: Parameters that need a new simulator (setting one restarts the trial).
 MODEL_PARAMETERS = ("scenario", "custom_slope_deg", "custom_step_height_m", "geometry", "mu_static", "mu_dynamic",
                     "seed", "randomise", "tach_noise_sd_rad_s", "tach_resolution_rad_s", "tach_rate_hz",
                     "pot_noise_sd_rad", "accel_noise_sd_m_s2", "control_rate_hz")
 _PACING_PARAMETERS = ("real_time_factor", "lockstep", "command_timeout_s", "lockstep_timeout_s", "on_finish",
                       "clock_period_s")
-_SPECS = {p.name: p for p in PARAMETERS}
-
-
-def _check_value(name: str, value: Any) -> None:
-    """Raise RoverModelError with the reason if ``value`` cannot be the value of parameter ``name``."""
-    spec = _SPECS.get(name)
-    if spec is None:
-        return
-    if name == "scenario" and value not in TASK_NAMES:
-        raise RoverModelError(f"scenario must be one of {', '.join(TASK_NAMES)}; got {value!r}.")
-    if name == "geometry" and value not in PRESETS:
-        raise RoverModelError(f"geometry must be a preset ({', '.join(sorted(PRESETS))}); got {value!r}.")
-    if name == "on_finish" and value not in ON_FINISH_CHOICES:
-        raise RoverModelError(f"on_finish must be one of {', '.join(ON_FINISH_CHOICES)}; got {value!r}.")
-    if spec.range is not None:
-        lo, hi = spec.range
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or not lo <= value <= hi:
-            raise RoverModelError(f"{name} must be a number in [{lo}, {hi}] ({spec.description}); got {value!r}.")
 
 
 def build_simulator(values: Mapping[str, Any]) -> RoverSimulator:
@@ -258,12 +205,13 @@ def build_simulator(values: Mapping[str, Any]) -> RoverSimulator:
     Raises
     ------
     RoverModelError
-        For a value out of range or a combination that gives no task or no simulator (e.g. ``mu_dynamic``
-        above ``mu_static``, a course with no posture along its path).
+        For a value :data:`PARAMETERS` refuses (ranges aside, which rclpy checks) or a combination that gives no
+        task or no simulator (e.g. ``mu_dynamic`` above ``mu_static``, a course with no posture along its path).
     """
     v = {**PARAMETER_DEFAULTS, **{k: values[k] for k in MODEL_PARAMETERS if k in values}}
-    for name in MODEL_PARAMETERS:
-        _check_value(name, v[name])
+    reason = PARAMETERS.refusal(Parameter(name, value=v[name]) for name in MODEL_PARAMETERS)
+    if reason:
+        raise RoverModelError(reason)
     friction = {key: float(v[key]) for key in ("mu_static", "mu_dynamic") if v[key] > 0.0}
     task = make_task(v["scenario"], geometry=preset(v["geometry"]), slope_deg=float(v["custom_slope_deg"]),
                      step_height_m=float(v["custom_step_height_m"]), **friction)
@@ -404,8 +352,7 @@ class SimNode(Node):
         # Registered before declaring, so that launch-time values are validated too.
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        for spec in PARAMETERS:
-            self.declare_parameter(spec.name, spec.default, spec.descriptor())
+        PARAMETERS.declare(self)
         self._declared = True
         try:
             self._sim = build_simulator(self._values())
@@ -432,15 +379,12 @@ class SimNode(Node):
         self._rtf = 0.0
         self._rtf_window = (self._wall(), 0.0)
 
-        self._pubs = {topic: self.create_publisher(TOPICS[topic].msg_type, topic, TOPICS[topic].qos)
+        self._pubs = {topic: create_publisher(self, topic)
                       for topic in (CLOCK_TOPIC, JOINT_STATES_TOPIC, IMU_TOPIC, ODOM_TOPIC, GROUND_TRUTH_POSE_TOPIC,
                                     DIAGNOSTICS_TOPIC)}
-        command = TOPICS[WHEEL_EFFORT_COMMAND_TOPIC]
-        self._command_sub = self.create_subscription(command.msg_type, command.name, self._on_command, command.qos)
-        self._reset_srv = self.create_service(SERVICES[SIM_RESET_SERVICE].srv_type, SIM_RESET_SERVICE,
-                                              self._on_reset)
-        self._pause_srv = self.create_service(SERVICES[SIM_PAUSE_SERVICE].srv_type, SIM_PAUSE_SERVICE,
-                                              self._on_pause)
+        self._command_sub = create_subscription(self, WHEEL_EFFORT_COMMAND_TOPIC, self._on_command)
+        self._reset_srv = create_service(self, SIM_RESET_SERVICE, self._on_reset)
+        self._pause_srv = create_service(self, SIM_PAUSE_SERVICE, self._on_pause)
         self._step_timer = self.create_timer(self._step_period_s(), self._on_step_timer, clock=self._steady)
         self._lockstep_timer = self.create_timer(self._value("lockstep_timeout_s"), self._on_lockstep_timeout,
                                                  clock=self._steady)
@@ -461,16 +405,15 @@ class SimNode(Node):
 
     def _values(self, parameters: list[Parameter] = ()) -> dict:
         """The parameter values as they would be after setting ``parameters``."""
-        values = {p.name: self._value(p.name) for p in PARAMETERS if self.has_parameter(p.name)}
-        values.update({p.name: p.value for p in parameters if p.name in _SPECS})
-        return values
+        return PARAMETERS.values(self, parameters)
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        """Refuse values out of range or that give no simulator; build the new simulator before accepting."""
+        """Refuse values that give no simulator; build the new simulator before accepting."""
         self._pending_sim = None
+        reason = PARAMETERS.refusal(parameters)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         try:
-            for p in parameters:
-                _check_value(p.name, p.value)
             if self._declared and any(p.name in MODEL_PARAMETERS for p in parameters):
                 self._pending_sim = build_simulator(self._values(parameters))
         except RoverModelError as error:
@@ -823,8 +766,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for invalid parameters)."""
-    return run_node(SimNode, "sim", args=args,
-                    startup_errors=(ParameterException, SimConfigurationError))
+    return run_node(SimNode, "sim", args=args, startup_errors=(*STARTUP_ERRORS, SimConfigurationError))
 
 
 if __name__ == "__main__":

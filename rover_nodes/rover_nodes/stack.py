@@ -6,7 +6,7 @@
 * ``terrain_server`` (rover_nodes) with the scenario's terrain, written to a file in the run folder so that
   the map on ``/terrain`` is exactly the simulator's;
 * ``sim`` (rover_nodes), the simulator standing in for the motors and tachometers, publishing ``/clock``;
-* ``traction_controller`` (rover_traction) with the chosen controller;
+* ``traction_controller`` (rover_nodes) with the chosen controller;
 * ``posture_estimator`` and ``force_estimator`` (rover_nodes);
 
 each from its ``share/<package>/config/<node>.yaml`` parameter file, with ``use_sim_time`` and the stack's
@@ -41,6 +41,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from rover_traction.registry import CONTROLLER_NAMES
+
 __all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "scenario_task", "write_terrain",
            "resolve_command", "run_stack", "main",
            "DEFAULT_SCENARIO", "DEFAULT_CONTROLLER"]
@@ -49,7 +51,6 @@ __all__ = ["StackOptions", "NodeLaunch", "RunSummary", "stack_nodes", "scenario_
 DEFAULT_SCENARIO = "slope18_verge"
 #: The default traction controller.
 DEFAULT_CONTROLLER = "fuzzy"
-_CONTROLLERS = ("fuzzy", "pi", "off")
 _STOP_TIMEOUT_S = 10.0
 
 
@@ -62,7 +63,7 @@ class StackOptions:
     scenario : str
         Task of :mod:`rover_traction.tasks` (``TASK_NAMES``).
     controller : str
-        ``fuzzy``, ``pi`` or ``off``.
+        A traction controller, one of :data:`rover_traction.registry.CONTROLLER_NAMES`.
     geometry : str
         Geometry preset of every node.
     lockstep : bool
@@ -100,8 +101,8 @@ class StackOptions:
 
         if self.scenario not in TASK_NAMES:
             raise ValueError(f"scenario must be one of {', '.join(TASK_NAMES)}; got {self.scenario!r}")
-        if self.controller not in _CONTROLLERS:
-            raise ValueError(f"controller must be one of {', '.join(_CONTROLLERS)}; got {self.controller!r}")
+        if self.controller not in CONTROLLER_NAMES:
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}; got {self.controller!r}")
         if self.contact_model not in ("exact", "plane"):
             raise ValueError(f"contact_model must be exact or plane; got {self.contact_model!r}")
         for name, lo, hi in (("real_time_factor", 0.01, 100.0), ("control_rate_hz", 1.0, 1000.0),
@@ -292,7 +293,7 @@ class _Monitor:
         from rclpy.node import Node
 
         from rover_msgs_py.conversions import status_values, velocity_to_twist
-        from rover_msgs_py.interface import CMD_VEL_TOPIC, COMMAND_QOS, DIAGNOSTICS_TOPIC, TOPICS
+        from rover_msgs_py.interface import CMD_VEL_TOPIC, DIAGNOSTICS_TOPIC, create_publisher, create_subscription
 
         self._rclpy = rclpy
         self._status_values = status_values
@@ -300,10 +301,9 @@ class _Monitor:
         self.sim: dict[str, str] = {}
         self.rover: dict[str, str] = {}
         self.min_margin = math.inf
-        self._cmd = self.node.create_publisher(TOPICS[CMD_VEL_TOPIC].msg_type, CMD_VEL_TOPIC, COMMAND_QOS)
+        self._cmd = create_publisher(self.node, CMD_VEL_TOPIC)
         self._twist = velocity_to_twist(speed_m_s, 0.0)
-        spec = TOPICS[DIAGNOSTICS_TOPIC]
-        self.node.create_subscription(spec.msg_type, DIAGNOSTICS_TOPIC, self._on_diagnostics, spec.qos)
+        create_subscription(self.node, DIAGNOSTICS_TOPIC, self._on_diagnostics)
         self.node.create_timer(0.5, lambda: self._cmd.publish(self._twist))
 
     def _on_diagnostics(self, msg) -> None:
@@ -478,7 +478,7 @@ def _parser() -> argparse.ArgumentParser:
                     "estimators), each node its own process, on one scenario in simulated time; print progress "
                     "and a summary (distance, outcome, max slip, min stability margin, energy).")
     p.add_argument("--scenario", choices=TASK_NAMES, default=DEFAULT_SCENARIO, help="task to drive")
-    p.add_argument("--controller", choices=_CONTROLLERS, default=DEFAULT_CONTROLLER, help="traction controller")
+    p.add_argument("--controller", choices=CONTROLLER_NAMES, default=DEFAULT_CONTROLLER, help="traction controller")
     p.add_argument("--geometry", default="fsrl", help="rover geometry preset (fsrl, lsr1)")
     pace = p.add_mutually_exclusive_group()
     pace.add_argument("--lockstep", action="store_true",

@@ -6,16 +6,15 @@ simulator can therefore run it in lockstep: publish a sample, wait for the comma
 
 Data flow: ``sensor_msgs/JointState`` -> wheel velocities (rad/s, matched by joint name,
 :func:`rover_msgs_py.conversions.joint_values`) -> :meth:`TractionController.step` of the active controller
-(:func:`rover_traction.controller.make_controller`) -> :func:`rover_msgs_py.conversions.torques_to_command`.
+(:func:`rover_traction.registry.make_controller`) -> :func:`rover_msgs_py.conversions.torques_to_command`.
 Topics, message types and QoS profiles are those of :data:`rover_msgs_py.interface.TOPICS`.
 
 Desired wheel speeds
 --------------------
-Skid steering from the last ``/cmd_vel`` (``linear.x`` = v in m/s, ``angular.z`` = w in rad/s, REP 103: positive
-w turns left): the right wheels get ``(v - w b / 2) / r`` and the left wheels ``(v + w b / 2) / r`` rad/s, with
-``b`` the track width and ``r`` the wheel radius of the ``geometry``.  Before the first ``/cmd_vel`` every wheel
-gets ``default_speed_m_s / r``.  With ``cmd_vel_timeout_s`` > 0, a ``/cmd_vel`` older than that on the node's
-clock (sim time when ``use_sim_time`` is true) gives zero desired speeds until the next one.
+Skid steering (:func:`rover_traction.steering.desired_wheel_speeds`, with the track width and wheel radius of the
+``geometry``) of the last ``/cmd_vel`` (``linear.x`` = v in m/s, ``angular.z`` = w in rad/s).  Before the first
+``/cmd_vel`` every wheel gets ``default_speed_m_s / r``.  With ``cmd_vel_timeout_s`` > 0, a ``/cmd_vel`` older than
+that on the node's clock (sim time when ``use_sim_time`` is true) gives zero desired speeds until the next one.
 
 Control period
 --------------
@@ -38,9 +37,9 @@ controller pi``, the standard ``SetParameters`` service).  The new controller (o
 gains) is built and reset with the torques last commanded, and the next sample steps it: the switch takes
 effect within one control period and is logged (INFO, from what to what, the node's clock and the last sample's
 stamp).  Values that do not give a controller are refused with the reason the parameter dataclasses
-(:class:`~rover_traction.pi.PIParams`, :class:`~rover_traction.fuzzy.FuzzyParams`) or
-:func:`~rover_traction.controller.make_controller` give, and change nothing.  Gains of the inactive
-controller are validated and kept for the next switch.
+(:class:`~rover_traction.pi.PIParams`, :class:`~rover_traction.fuzzy.FuzzyParams`) or the registry
+(:mod:`rover_traction.registry`) give, and change nothing.  Gains of the inactive controller are validated and
+kept for the next switch.
 
 Safety
 ------
@@ -68,37 +67,16 @@ previous status), ``control_period_s`` (nominal), ``desired_right_rad_s``, ``des
 
 Parameters
 ----------
-``controller`` (string, default ``"fuzzy"``)
-    Active controller: ``fuzzy`` (thesis 4.4), ``pi`` (wheel speed PI) or ``off`` (zero torque).
-``geometry`` (string, default ``"fsrl"``)
-    A geometry preset (``fsrl``, ``lsr1``) or a geometry parameter file (YAML, ``RoverGeometry.save_yaml``);
-    gives the wheel radius and the track width of the skid steering.
-``default_speed_m_s`` (double, m/s, in [-5, 5], default 0.025)
-    Desired forward speed before any ``/cmd_vel`` (0.5 rad/s on the lab rover's 0.05 m wheels).
-``cmd_vel_timeout_s`` (double, s, in [0, 3600], default 0)
-    0: a ``/cmd_vel`` holds until the next; > 0: the desired speeds fall to zero when it is older.
-``control_period_s`` (double, s, in [0.0001, 1], default 0.01)
-    Nominal period, used for the step of a restart.
-``max_period_s`` (double, s, in [0.0001, 10], default 0.1, at least ``control_period_s``)
-    A longer gap between two samples' stamps restarts the controller.
-``joint_states_timeout_s`` (double, s, in [0.01, 60], default 0.5)
-    Age (steady clock) of the last valid sample beyond which zero torque is commanded.
-``diagnostics_period_s`` (double, s, in [0.05, 60], default 1, read-only)
-    Period of the status on ``/diagnostics`` (steady clock).
-``pi.kp_nm_s_per_rad`` (double, N m s/rad, in [0, 100], default 0.5), ``pi.ki_nm_per_rad`` (double, N m/rad, in
-[0, 1000], default 1.0), ``pi.max_torque_nm`` (double, N m, in [0, 100], default 100 oz-in = 0.706),
-``pi.anti_windup`` (string, ``conditional`` | ``back_calculation`` | ``none``), ``pi.tracking_time_s`` (double,
-s, in [0, 1000], default 0 = ``Kp / Ki``)
-    Fields of :class:`~rover_traction.pi.PIParams` (their rules: gains >= 0, not both 0, torque > 0).
-``fuzzy.tau_0_nm`` (double, N m, in [0, 100], default 0.01), ``fuzzy.omega_0_rad_s`` (double, rad/s, in [0, 100],
-default 0.1), ``fuzzy.max_torque_nm`` (double, N m, in [0, 100], default 0.706)
-    Fields of :class:`~rover_traction.fuzzy.FuzzyParams` (all > 0, ``tau_0`` at most the torque limit).
+:data:`PARAMETERS` (ranges enforced by rclpy): the node's own, then ``<controller>.<field>`` for every tunable
+field of each controller's parameter dataclass (:func:`rover_traction.registry.gain_fields`), with
+``max_period_s`` at least ``control_period_s``.  The torque limits default to the lab rover's motors; set them
+for another rover (``lsr1``: 2.0 N m).  ``config/traction_controller.yaml`` (installed in
+``share/rover_nodes/config``) lists every parameter at its default.  A start-up value that is refused stops the
+node with the reason (exit status 1).
 
-The torque limits default to the lab rover's motors; set them for another rover (``lsr1``: 2.0 N m).
-``config/traction_controller.yaml`` (installed in ``share/rover_traction/config``) lists every parameter at its
-default.  A start-up value that is refused stops the node with the reason (exit status 1).
+{parameters}
 
-Run with ``ros2 run rover_traction traction_controller`` (or the colcon-installed executable), e.g.
+Run with ``ros2 run rover_nodes traction_controller`` (or the colcon-installed executable), e.g.
 ``traction_controller --ros-args -p controller:=pi -p use_sim_time:=true``.  Unless
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (or the older ``ROS_LOCALHOST_ONLY``) is set, discovery is kept to this
 machine (``LOCALHOST``).
@@ -109,14 +87,13 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -126,16 +103,17 @@ from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, join
                                        torques_to_command, twist_to_velocity)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (CMD_VEL_TOPIC, CONTROLLER_DIAGNOSTIC_KEYS, DIAGNOSTICS_TOPIC,
-                                     JOINT_STATES_TOPIC, N_WHEELS, TOPICS, WHEEL_EFFORT_COMMAND_TOPIC,
-                                     WHEEL_JOINTS)
-from rover_msgs_py.node_runtime import run_node
-from rover_traction.controller import CONTROLLER_NAMES, TractionController, WheelMeasurements, make_controller
-from rover_traction.fuzzy import FuzzyParams
-from rover_traction.pi import ANTI_WINDUP_MODES, PIParams
+                                     JOINT_STATES_TOPIC, N_WHEELS, WHEEL_EFFORT_COMMAND_TOPIC, WHEEL_JOINTS,
+                                     create_publisher, create_subscription)
+from rover_msgs_py.node_runtime import STARTUP_ERRORS, run_node
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
+from rover_traction.controller import TractionController, WheelMeasurements
+from rover_traction.registry import (CONTROLLER_NAMES, CONTROLLERS, controller_entry, gain_fields,
+                                     make_controller, params_from_gains)
+from rover_traction.steering import RIGHT_WHEELS, desired_wheel_speeds
 
-__all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "GainParameter", "GAIN_PARAMETERS",
-           "PARAMETER_DEFAULTS", "NodeSettings", "desired_wheel_speeds",
-           "settings_from_parameters", "TractionControllerNode", "main"]
+__all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "PARAMETERS", "PARAMETER_DEFAULTS",
+           "NodeSettings", "settings_from_parameters", "TractionControllerNode", "main"]
 
 #: Period of the watchdog's check of the sample age, s (steady clock).
 WATCHDOG_PERIOD_S = 0.05
@@ -145,95 +123,31 @@ ZERO_REPEAT_PERIOD_S = 1.0
 LOG_THROTTLE_S = 2.0
 
 _NS_PER_S = 1_000_000_000
-#: True for the right-side wheels, in wheel order.
-_RIGHT_WHEELS = np.array([joint.endswith("_right") for joint in WHEEL_JOINTS])
 
-
-@dataclass(frozen=True)
-class GainParameter:
-    """One field of a controller's parameter dataclass, exposed as a ROS parameter.
-
-    Attributes
-    ----------
-    controller : str
-        ``"pi"`` or ``"fuzzy"``; the parameter is named ``<controller>.<field>``.
-    field : str
-        Field of :class:`~rover_traction.pi.PIParams` or :class:`~rover_traction.fuzzy.FuzzyParams`.
-    description : str
-        Meaning and unit.
-    max_value : float or None
-        Upper end of the parameter's range (the lower end is 0); None for a string.
-    """
-
-    controller: str
-    field: str
-    description: str
-    max_value: float | None
-
-    @property
-    def name(self) -> str:
-        """ROS parameter name, ``<controller>.<field>``."""
-        return f"{self.controller}.{self.field}"
-
-
-_PARAMS_TYPES = {"pi": PIParams, "fuzzy": FuzzyParams}
-
-#: The gain parameters, by ROS parameter name; every scalar field of PIParams and FuzzyParams.
-GAIN_PARAMETERS: dict[str, GainParameter] = {g.name: g for g in (
-    GainParameter("pi", "kp_nm_s_per_rad", "PI proportional gain Kp, N m per rad/s of speed error (>= 0; Kp and "
-                  "Ki not both 0)", 100.0),
-    GainParameter("pi", "ki_nm_per_rad", "PI integral gain Ki, N m per rad of integrated speed error (>= 0)",
-                  1000.0),
-    GainParameter("pi", "max_torque_nm", "PI torque saturation of every wheel, N m (> 0)", 100.0),
-    GainParameter("pi", "anti_windup", "PI anti-windup: " + ", ".join(ANTI_WINDUP_MODES), None),
-    GainParameter("pi", "tracking_time_s", "PI back-calculation tracking time T_t, s (> 0; 0 means Kp / Ki)",
-                  1000.0),
-    GainParameter("fuzzy", "tau_0_nm", "fuzzy command set spacing tau_0: torque change per step of a full PS "
-                  "rule, N m (> 0, at most fuzzy.max_torque_nm)", 100.0),
-    GainParameter("fuzzy", "omega_0_rad_s", "fuzzy measurement set spacing omega_0: speed error of a fully "
-                  "'too fast' wheel, rad/s (> 0)", 100.0),
-    GainParameter("fuzzy", "max_torque_nm", "fuzzy torque saturation of every wheel, N m (> 0)", 100.0),
-)}
-
-for _controller, _type in _PARAMS_TYPES.items():  # every field exposed, no parameter without a field
-    _exposed = {g.field for g in GAIN_PARAMETERS.values() if g.controller == _controller}
-    if _exposed != {f.name for f in fields(_type)}:
-        raise ImportError(f"the {_controller} gain parameters {sorted(_exposed)} do not match the fields of "
-                          f"{_type.__name__}")
-
-
-def _gain_default(gain: GainParameter) -> Any:
-    value = getattr(_PARAMS_TYPES[gain.controller](), gain.field)
-    if gain.field == "tracking_time_s":
-        return 0.0 if value is None else float(value)
-    return value if isinstance(value, str) else float(value)
-
-
+#: The node's parameters: its own, then the gains of every controller (``<controller>.<field>``).
+PARAMETERS = ParameterTable([
+    ParameterSpec("controller", "fuzzy", "active traction controller (" + ", ".join(CONTROLLER_NAMES) + "); a "
+                  "change takes effect at the next sample, continuing from the torques last commanded",
+                  check=controller_entry),
+    ParameterSpec("geometry", "fsrl", "geometry preset (" + ", ".join(PRESETS) + ") or geometry parameter file "
+                  "(YAML); wheel radius and track width of the skid steering"),
+    ParameterSpec("default_speed_m_s", 0.025, "desired forward speed before any /cmd_vel (0.5 rad/s on the lab "
+                  "rover's 0.05 m wheels)", unit="m/s", range=(-5.0, 5.0)),
+    ParameterSpec("cmd_vel_timeout_s", 0.0, "age of /cmd_vel (node clock) beyond which the desired speeds are "
+                  "zero; 0 = a /cmd_vel holds until the next", unit="s", range=(0.0, 3600.0)),
+    ParameterSpec("control_period_s", 0.01, "nominal control period, used for the step of a restart", unit="s",
+                  range=(0.0001, 1.0)),
+    ParameterSpec("max_period_s", 0.1, "a longer gap between consecutive /joint_states stamps restarts the "
+                  "controller (at least control_period_s)", unit="s", range=(0.0001, 10.0)),
+    ParameterSpec("joint_states_timeout_s", 0.5, "age (steady clock) of the last valid /joint_states beyond which "
+                  "zero torque is commanded", unit="s", range=(0.01, 60.0)),
+    ParameterSpec("diagnostics_period_s", 1.0, "period of the /diagnostics status (steady clock)", unit="s",
+                  range=(0.05, 60.0), read_only=True),
+    *(ParameterSpec(g.name, g.default, g.description, unit=g.unit, range=g.range) for g in gain_fields()),
+])
+__doc__ = __doc__.replace("{parameters}", PARAMETERS.rst())
 #: Default of every parameter the node declares (``use_sim_time`` aside), by name.
-PARAMETER_DEFAULTS: dict[str, Any] = {
-    "controller": "fuzzy",
-    "geometry": "fsrl",
-    "default_speed_m_s": 0.025,
-    "cmd_vel_timeout_s": 0.0,
-    "control_period_s": 0.01,
-    "max_period_s": 0.1,
-    "joint_states_timeout_s": 0.5,
-    "diagnostics_period_s": 1.0,
-    **{name: _gain_default(gain) for name, gain in GAIN_PARAMETERS.items()},
-}
-
-# name -> (description with unit, (min, max)); doubles of the node itself.
-_RANGES = {
-    "default_speed_m_s": ("desired forward speed before any /cmd_vel, m/s", (-5.0, 5.0)),
-    "cmd_vel_timeout_s": ("age of /cmd_vel (node clock) beyond which the desired speeds are zero, s; 0 = a "
-                          "/cmd_vel holds until the next", (0.0, 3600.0)),
-    "control_period_s": ("nominal control period, used for the step of a restart, s", (0.0001, 1.0)),
-    "max_period_s": ("a longer gap between consecutive /joint_states stamps restarts the controller, s (at least "
-                     "control_period_s)", (0.0001, 10.0)),
-    "joint_states_timeout_s": ("age (steady clock) of the last valid /joint_states beyond which zero torque is "
-                               "commanded, s", (0.01, 60.0)),
-    "diagnostics_period_s": ("period of the /diagnostics status, s (steady clock)", (0.05, 60.0)),
-}
+PARAMETER_DEFAULTS: Mapping[str, Any] = PARAMETERS.defaults
 
 
 @dataclass(frozen=True)
@@ -243,12 +157,12 @@ class NodeSettings:
     Attributes
     ----------
     controller : str
-        One of :data:`~rover_traction.controller.CONTROLLER_NAMES`.
+        One of :data:`~rover_traction.registry.CONTROLLER_NAMES`.
     geometry_source : str
         The ``geometry`` parameter (preset name or file path).
     geometry : RoverGeometry
-    pi : PIParams
-    fuzzy : FuzzyParams
+    params : mapping
+        Parameter dataclass of every controller by name (None for one without parameters).
     default_speed_m_s : float
         m/s.
     cmd_vel_timeout_s, control_period_s, max_period_s, joint_states_timeout_s, diagnostics_period_s : float
@@ -258,8 +172,7 @@ class NodeSettings:
     controller: str
     geometry_source: str
     geometry: RoverGeometry
-    pi: PIParams
-    fuzzy: FuzzyParams
+    params: Mapping[str, Any]
     default_speed_m_s: float
     cmd_vel_timeout_s: float
     control_period_s: float
@@ -267,33 +180,9 @@ class NodeSettings:
     joint_states_timeout_s: float
     diagnostics_period_s: float
 
-    def params_of(self, controller: str) -> PIParams | FuzzyParams | None:
-        """Parameters for :func:`make_controller` of a controller name (None for ``"off"``)."""
-        return {"pi": self.pi, "fuzzy": self.fuzzy}.get(controller)
-
-
-def desired_wheel_speeds(speed_m_s: float, yaw_rate_rad_s: float, geometry: RoverGeometry) -> np.ndarray:
-    """Skid-steering wheel speeds for a body velocity (REP 103: x forward, positive yaw rate turns left).
-
-    Parameters
-    ----------
-    speed_m_s : float
-        Forward speed of the body, m/s.
-    yaw_rate_rad_s : float
-        Yaw rate about +z, rad/s.
-    geometry : RoverGeometry
-        Gives the track width ``b`` and the wheel radius ``r``, m.
-
-    Returns
-    -------
-    numpy.ndarray, shape (6,)
-        Wheel angular speeds, rad/s, wheel order: ``(v - w b / 2) / r`` on the right wheels,
-        ``(v + w b / 2) / r`` on the left wheels.
-    """
-    half_track_m = 0.5 * geometry.track_width_m
-    right = (speed_m_s - yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
-    left = (speed_m_s + yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
-    return np.where(_RIGHT_WHEELS, right, left)
+    def params_of(self, controller: str) -> Any:
+        """Parameters for :func:`make_controller` of a controller name (None for one without)."""
+        return self.params[controller]
 
 
 def settings_from_parameters(values: Mapping[str, Any], geometry: RoverGeometry | None = None) -> NodeSettings:
@@ -313,26 +202,18 @@ def settings_from_parameters(values: Mapping[str, Any], geometry: RoverGeometry 
     Raises
     ------
     RoverModelError
-        With the reason: an unknown controller (``ControllerError`` of ``make_controller``), gains refused by
-        ``PIParams`` or ``FuzzyParams`` (``ControllerError``), a geometry that cannot be loaded
-        (``GeometryError``), or ``max_period_s`` below ``control_period_s``.
+        With the reason: an unknown controller (``ControllerError`` of the registry), gains refused by a
+        controller's parameter dataclass (``ControllerError``), a geometry that cannot be loaded (``GeometryError``),
+        or ``max_period_s`` below ``control_period_s``.
     """
-    name = values["controller"]
-    if name not in CONTROLLER_NAMES:
-        make_controller(name)  # raises the core's ControllerError, which lists the names
-    gains = {c: {} for c in _PARAMS_TYPES}
-    for gain in GAIN_PARAMETERS.values():
-        value = values[gain.name]
-        if gain.field == "tracking_time_s" and value == 0.0:
-            value = None
-        gains[gain.controller][gain.field] = value
-    pi, fuzzy = PIParams(**gains["pi"]), FuzzyParams(**gains["fuzzy"])
+    name = controller_entry(values["controller"]).name   # raises the core's ControllerError, which lists the names
+    params = {entry.name: params_from_gains(entry.name, values) for entry in CONTROLLERS}
     if values["max_period_s"] < values["control_period_s"]:
         raise RoverModelError(f"max_period_s ({values['max_period_s']} s) must be at least control_period_s "
                               f"({values['control_period_s']} s).")
     return NodeSettings(
         controller=name, geometry_source=values["geometry"],
-        geometry=load_geometry(values["geometry"]) if geometry is None else geometry, pi=pi, fuzzy=fuzzy,
+        geometry=load_geometry(values["geometry"]) if geometry is None else geometry, params=params,
         **{key: float(values[key]) for key in ("default_speed_m_s", "cmd_vel_timeout_s", "control_period_s",
                                                 "max_period_s", "joint_states_timeout_s",
                                                 "diagnostics_period_s")})
@@ -357,7 +238,7 @@ class TractionControllerNode(Node):
         # Registered before declaring, so that launch-time values are validated too.
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self._declare_parameters()
+        PARAMETERS.declare(self)
         self._declared = True
         # Combinations (gains that fit together, periods) are checked once every value is in.
         self._settings = settings_from_parameters(self._values(), self._cached_geometry(self._values()["geometry"]))
@@ -380,15 +261,10 @@ class TractionControllerNode(Node):
         # The last /cmd_vel: speed m/s, yaw rate rad/s, node-clock time ns.
         self._cmd_vel: tuple[float, float, int] | None = None
 
-        spec = TOPICS[WHEEL_EFFORT_COMMAND_TOPIC]
-        self._command_pub = self.create_publisher(spec.msg_type, spec.name, spec.qos)
-        spec = TOPICS[DIAGNOSTICS_TOPIC]
-        self._diagnostics_pub = self.create_publisher(spec.msg_type, spec.name, spec.qos)
-        spec = TOPICS[JOINT_STATES_TOPIC]
-        self._joint_states_sub = self.create_subscription(spec.msg_type, spec.name, self._on_joint_states,
-                                                          spec.qos)
-        spec = TOPICS[CMD_VEL_TOPIC]
-        self._cmd_vel_sub = self.create_subscription(spec.msg_type, spec.name, self._on_cmd_vel, spec.qos)
+        self._command_pub = create_publisher(self, WHEEL_EFFORT_COMMAND_TOPIC)
+        self._diagnostics_pub = create_publisher(self, DIAGNOSTICS_TOPIC)
+        self._joint_states_sub = create_subscription(self, JOINT_STATES_TOPIC, self._on_joint_states)
+        self._cmd_vel_sub = create_subscription(self, CMD_VEL_TOPIC, self._on_cmd_vel)
         self._watchdog_timer = self.create_timer(WATCHDOG_PERIOD_S, self._check_watchdog, clock=self._steady)
         self._diagnostics_timer = self.create_timer(self._settings.diagnostics_period_s,
                                                     self._publish_diagnostics, clock=self._steady)
@@ -399,32 +275,9 @@ class TractionControllerNode(Node):
         self._publish_diagnostics()
 
     # ------------------------------------------------------------------------------------------ parameters
-    def _declare_parameters(self) -> None:
-        self.declare_parameter("controller", PARAMETER_DEFAULTS["controller"], ParameterDescriptor(
-            description="active traction controller: " + ", ".join(CONTROLLER_NAMES) + "; a change takes "
-                        "effect at the next sample, continuing from the torques last commanded"))
-        self.declare_parameter("geometry", PARAMETER_DEFAULTS["geometry"], ParameterDescriptor(
-            description="geometry preset (" + ", ".join(PRESETS) + ") or geometry parameter file (YAML); "
-                        "wheel radius and track width of the skid steering"))
-        for name, (description, (low, high)) in _RANGES.items():
-            self.declare_parameter(name, PARAMETER_DEFAULTS[name], ParameterDescriptor(
-                description=f"{description}, in [{low}, {high}]", read_only=name == "diagnostics_period_s",
-                floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)]))
-        for name, gain in GAIN_PARAMETERS.items():
-            if gain.max_value is None:
-                descriptor = ParameterDescriptor(description=gain.description)
-            else:
-                descriptor = ParameterDescriptor(
-                    description=f"{gain.description}, in [0, {gain.max_value}]",
-                    floating_point_range=[FloatingPointRange(from_value=0.0, to_value=gain.max_value, step=0.0)])
-            self.declare_parameter(name, PARAMETER_DEFAULTS[name], descriptor)
-
     def _values(self, parameters: list[Parameter] = ()) -> dict[str, Any]:
         """Every parameter as it would be after setting ``parameters`` (defaults for those not yet declared)."""
-        values = {name: self.get_parameter(name).value if self.has_parameter(name) else default
-                  for name, default in PARAMETER_DEFAULTS.items()}
-        values.update({p.name: p.value for p in parameters if p.name in PARAMETER_DEFAULTS})
-        return values
+        return {**PARAMETER_DEFAULTS, **PARAMETERS.values(self, parameters)}
 
     def _cached_geometry(self, source: str) -> RoverGeometry:
         """The geometry of ``source``, loaded once per value."""
@@ -435,13 +288,14 @@ class TractionControllerNode(Node):
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse values that do not give a controller; build the new settings before accepting."""
         self._pending = None
+        reason = PARAMETERS.refusal(parameters)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         try:
             for p in parameters:
-                if p.name == "controller" and p.value not in CONTROLLER_NAMES:
-                    make_controller(p.value)  # raises with the valid names
-                elif p.name == "geometry":
+                if p.name == "geometry":
                     self._cached_geometry(p.value)
-            if self._declared and any(p.name in PARAMETER_DEFAULTS for p in parameters):
+            if self._declared and PARAMETERS.changed(parameters):
                 values = self._values(parameters)
                 self._pending = settings_from_parameters(values, self._cached_geometry(values["geometry"]))
         except (RoverModelError, MessageError) as error:
@@ -625,8 +479,8 @@ class TractionControllerNode(Node):
             "period_s": self._period_s,
             "mean_period_s": self._period_sum_s / self._period_count if self._period_count else math.nan,
             "control_period_s": s.control_period_s,
-            "desired_right_rad_s": float(desired[_RIGHT_WHEELS][0]),
-            "desired_left_rad_s": float(desired[~_RIGHT_WHEELS][0]),
+            "desired_right_rad_s": float(desired[RIGHT_WHEELS][0]),
+            "desired_left_rad_s": float(desired[~RIGHT_WHEELS][0]),
             "cmd_vel_speed_m_s": speed, "cmd_vel_yaw_rate_rad_s": yaw_rate, "cmd_vel_age_s": cmd_age_s,
             "cmd_vel_timed_out": timed_out, "torques_nm": self._torques_text(),
             "geometry": s.geometry.name, "last_error": self._last_error,
@@ -639,7 +493,7 @@ class TractionControllerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
     return run_node(TractionControllerNode, "traction_controller", args=args,
-                    startup_errors=(InvalidParameterValueException, RoverModelError))
+                    startup_errors=(*STARTUP_ERRORS, RoverModelError))
 
 
 if __name__ == "__main__":

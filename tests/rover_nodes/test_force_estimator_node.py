@@ -1,4 +1,4 @@
-"""force_estimator: its pure functions, and the node as a real process (oracle forces, diagnostics, faults, exit).
+"""force_estimator as a real process: oracle forces, diagnostics, markers, faults, parameters, exit.
 
 The node runs as the colcon-installed executable, started as ``ros2 run rover_nodes force_estimator`` does
 (a bash sourcing ``ros_ws/install/setup.bash``, the package prefix from the ament index, then
@@ -36,95 +36,14 @@ def ros():
     from rover_model.planar import WheelState
     from rover_model.stability import stability_margin
     from rover_model.statics import planar_response
+    from rover_model.force_estimate import estimate_forces
+    from rover_model.health import wheel_level
     from rover_msgs_py import markers
-    from rover_nodes import force_estimator_node as force_estimator
 
     return ros_modules(terrain=terrain_mod, preset=preset, solve_posture=solve_posture,
                        planar_response=planar_response, stability_margin=stability_margin, WheelState=WheelState,
                        FSRL_MOTORS=FSRL_MOTORS, power_for_output_torques_w=power_for_output_torques_w,
-                       markers=markers, fe=force_estimator)
-
-
-# ------------------------------------------------------------------------------------------- pure functions
-@pytest.fixture(scope="module")
-def flat_case(ros):
-    """The lab rover on flat ground (terrain read back from its cloud, as the node gets it) and its posture."""
-    g = ros.preset("fsrl")
-    t = ros.conv.pointcloud_to_terrain(ros.conv.terrain_to_pointcloud(ros.terrain.flat(1.5, 1.2, spacing_m=0.05),
-                                                                       0.0))
-    return g, t, ros.solve_posture(t, g, 0.5, 0.4, 0.2)
-
-
-def test_estimate_forces_is_the_planar_response_with_thesis_ratios(ros, flat_case):
-    g, _, p = flat_case
-    tau = np.array([0.0, 0.0, 0.65, 0.4, 0.0, 0.0])
-    e = ros.fe.estimate_forces(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
-    r = ros.planar_response(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
-    assert_allclose(e.normal_forces_n, r.normal_forces_n, rtol=0, atol=0)
-    assert_allclose(e.traction_forces_n, r.traction_forces_n, rtol=0, atol=0)
-    assert_allclose(e.lateral_forces_n, r.loads.lateral_forces_n[0], rtol=0, atol=0)
-    assert list(e.wheel_states) == list(r.wheel_states)
-    # 3-48 with the static friction, 3-47 with the geometry's saturation torque.
-    assert_allclose(e.slip_ratios, np.abs(r.traction_forces_n) / (MU_STATIC * r.normal_forces_n), rtol=1e-15)
-    assert_allclose(e.torque_ratios, np.abs(tau) / g.max_wheel_torque_nm, rtol=1e-15)
-    assert_allclose(e.power_w, np.sum(ros.power_for_output_torques_w(ros.FSRL_MOTORS, tau)), rtol=1e-15)
-    assert e.power_w > 0.0
-    m = ros.stability_margin(p, g)
-    assert e.stability_margin == float(m.force_angle_margin)
-    assert e.support_margin == float(m.support_margin)
-    assert_allclose(e.stability_margin, 1.0, atol=1e-9)        # flat ground is the nominal case
-    # The front right wheel slips (the motor near saturation), the rear left is near the limit.
-    assert e.wheel_states[2] == ros.WheelState.SLIP_FORWARD
-    assert ros.fe.wheel_level(e, 2)[0] == ros.DiagnosticStatus.ERROR
-    assert "slipping forward" in ros.fe.wheel_level(e, 2)[1] and "saturation" in ros.fe.wheel_level(e, 2)[1]
-    assert 0.8 <= e.slip_ratios[3] < 1.0 and e.torque_ratios[3] < 0.9
-    assert ros.fe.wheel_level(e, 3) [0] == ros.DiagnosticStatus.WARN
-    assert [ros.fe.wheel_level(e, i)[0] for i in (0, 1, 4, 5)] == [ros.DiagnosticStatus.OK] * 4
-
-
-def test_wheel_and_rover_levels_follow_the_thresholds(ros, flat_case):
-    g, _, p = flat_case
-    base = ros.fe.estimate_forces(g, p, np.zeros(6), mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
-
-    def with_(**changes):
-        fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
-        for key, (i, v) in changes.items():
-            arr = np.array(fields[key], dtype=float if key != "wheel_states" else int)
-            arr[i] = v
-            fields[key] = arr
-        return ros.fe.ForceEstimate(**fields)
-
-    OK, WARN, ERROR = ros.DiagnosticStatus.OK, ros.DiagnosticStatus.WARN, ros.DiagnosticStatus.ERROR
-    cases = [
-        (with_(slip_ratios=(0, 0.7999)), OK), (with_(slip_ratios=(0, 0.8)), WARN),
-        (with_(slip_ratios=(0, 0.9999)), WARN), (with_(slip_ratios=(0, 1.0)), ERROR),
-        (with_(torque_ratios=(0, 0.8999)), OK), (with_(torque_ratios=(0, 0.9)), WARN),
-        (with_(wheel_states=(0, int(ros.WheelState.SLIP_BACKWARD))), ERROR),
-        (with_(wheel_states=(0, int(ros.WheelState.LIFTED)), normal_forces_n=(0, 0.0)), ERROR),
-        (with_(normal_forces_n=(0, 0.0)), ERROR),
-    ]
-    for estimate, expected in cases:
-        assert ros.fe.wheel_level(estimate, 0)[0] == expected
-        assert ros.fe.wheel_level(estimate, 1)[0] == OK
-    assert "lost contact" in ros.fe.wheel_level(cases[-1][0], 0)[1]
-
-    def rover(margin, **kwargs):
-        fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
-        fields.update(stability_margin=margin, **kwargs)
-        return ros.fe.rover_level(ros.fe.ForceEstimate(**fields), warn_margin=0.3, error_margin=0.1)[0]
-
-    assert [rover(m) for m in (1.0, 0.31, 0.3, 0.11, 0.1, 0.0, math.nan)] == [OK, OK, WARN, WARN, ERROR, ERROR,
-                                                                               ERROR]
-    assert rover(1.0, consistent=False) == WARN
-
-
-def test_energy_meter_holds_each_sample_until_the_next_stamp(ros):
-    meter = ros.fe.EnergyMeter(max_gap_s=1.0)
-    for t, p in [(10.0, 2.0), (10.5, 4.0), (10.75, 1.0), (12.0, 3.0), (11.0, 5.0), (11.25, 0.0)]:
-        meter.add(t, p)
-    # 2 W for 0.5 s, 4 W for 0.25 s; the 1.25 s gap is longer than max_gap_s; the stamp going back restarts.
-    assert_allclose(meter.energy_j, 2.0 * 0.5 + 4.0 * 0.25 + 5.0 * 0.25, rtol=1e-15)
-    assert meter.samples == 6
+                       markers=markers, estimate_forces=estimate_forces, wheel_level=wheel_level)
 
 
 # ------------------------------------------------------------------------------------------------ the process
@@ -140,22 +59,22 @@ class Client(GraphClient):
         iface = ros.iface
         spec = iface.TOPICS
         self.terrain_pub = self.node.create_publisher(spec[iface.TERRAIN_TOPIC].msg_type, iface.TERRAIN_TOPIC,
-                                                      iface.TERRAIN_QOS)
+                                                      spec[iface.TERRAIN_TOPIC].qos)
         self.pose_pub = self.node.create_publisher(spec[iface.POSTURE_TOPIC].msg_type, iface.POSTURE_TOPIC,
-                                                   iface.RELIABLE_QOS)
+                                                   spec[iface.POSTURE_TOPIC].qos)
         self.joints_pub = self.node.create_publisher(spec[iface.JOINT_STATES_TOPIC].msg_type,
-                                                     iface.JOINT_STATES_TOPIC, iface.RELIABLE_QOS)
+                                                     iface.JOINT_STATES_TOPIC, spec[iface.JOINT_STATES_TOPIC].qos)
         self.wrenches = [[] for _ in iface.WHEEL_CONTACT_TOPICS]
         for i, topic in enumerate(iface.WHEEL_CONTACT_TOPICS):
-            self.node.create_subscription(spec[topic].msg_type, topic, self.wrenches[i].append, iface.RELIABLE_QOS)
+            self.node.create_subscription(spec[topic].msg_type, topic, self.wrenches[i].append, spec[topic].qos)
         self.slips, self.marker_arrays = [], []
         self.diagnostics = []   # each /diagnostics message of the node: {status name: status}
         self.node.create_subscription(spec[iface.WHEEL_SLIP_TOPIC].msg_type, iface.WHEEL_SLIP_TOPIC,
-                                      self.slips.append, iface.RELIABLE_QOS)
+                                      self.slips.append, spec[iface.WHEEL_SLIP_TOPIC].qos)
         self.node.create_subscription(spec[iface.MARKERS_TOPIC].msg_type, iface.MARKERS_TOPIC,
-                                      self.marker_arrays.append, iface.RELIABLE_QOS)
+                                      self.marker_arrays.append, spec[iface.MARKERS_TOPIC].qos)
         self.node.create_subscription(ros.DiagnosticArray, iface.DIAGNOSTICS_TOPIC, self._on_node_diagnostics,
-                                      iface.RELIABLE_QOS)
+                                      spec[iface.DIAGNOSTICS_TOPIC].qos)
 
     def _on_node_diagnostics(self, msg):
         names = {s.name: s for s in msg.status if s.name.startswith("force_estimator: ")}
@@ -311,9 +230,9 @@ def test_forces_diagnostics_markers_faults_and_sigint(ros, client, start_node):
     wrenches = client.wait_wrenches(11.5, node)
     oracle = ros.planar_response(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
     _assert_wrenches_match(ros, wrenches, oracle, tau)
-    expected = ros.fe.estimate_forces(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
-    levels = [ros.fe.wheel_level(expected, i)[0] for i in range(6)]
+    expected = ros.estimate_forces(g, p, tau, mu_static=MU_STATIC, mu_dynamic=MU_DYNAMIC)
     OK, WARN, ERROR = ros.DiagnosticStatus.OK, ros.DiagnosticStatus.WARN, ros.DiagnosticStatus.ERROR
+    levels = [(OK, WARN, ERROR)[ros.wheel_level(expected, i)[0]] for i in range(6)]   # rover_model.health.Level
     assert levels == [OK, OK, ERROR, WARN, OK, OK]
     status = client.wait_diagnostics(lambda s: _wheel_name(ros, 2) in s and s[_wheel_name(ros, 2)].level == ERROR,
                                      node, "the front right wheel ERROR")
