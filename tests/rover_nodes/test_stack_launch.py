@@ -68,6 +68,16 @@ def test_launch_arguments_default_to_the_stack_s_defaults(launch_module):
     assert all(e.kwargs.get("description") for e in entities if "default_value" in e.kwargs)
 
 
+def test_launch_choices_are_the_registry_s_and_the_tasks(launch_module):
+    from rover_traction.registry import CONTROLLER_NAMES
+    from rover_traction.tasks import TASK_NAMES
+
+    choices = {e.args[0]: e.kwargs.get("choices") for e in launch_module.generate_launch_description()
+               if "default_value" in e.kwargs}
+    assert choices["controller"] == list(CONTROLLER_NAMES)
+    assert choices["scenario"] == list(TASK_NAMES)
+
+
 @pytest.mark.parametrize("lockstep", ["true", "false"])
 def test_launch_nodes_are_the_stack_s_nodes(launch_module, tmp_path, lockstep):
     entities = launch_module.generate_launch_description()
