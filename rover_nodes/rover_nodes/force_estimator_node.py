@@ -9,17 +9,10 @@ status per wheel and one for the rover.
 
 Posture
 -------
-A ``PoseStamped`` carries the body pose only (position of the body centre, the midpoint of the rocker-body pivots,
-and orientation), not the suspension angles and contacts, so the node solves the full posture again with
-:func:`rover_model.kinematics.solve_posture` on the terrain it received, with the posture estimator's geometry
-and contact model (parameters ``geometry``, ``contact_model``).  ``solve_posture`` is posed at the right middle
-wheel's centre; the node takes the heading from the quaternion (:func:`rover_model.attitude.yaw_roll_pitch_rad`)
-and finds the wheel position whose posture puts the body centre at the pose's (x, y) as the estimator finds it
-(:func:`rover_model.body_pose.solve_posture_at_body`), starting, as the estimator starts, from the previous
-solution's wheel-to-body offset.  The posture is deterministic for a pose, a terrain and a contact model
-except where a wheel climbs a step and several postures share one body position: there both nodes follow the
-branch continuous with their previous pose.  The posture is solved again only when the terrain, the pose or the
-contact model changes.
+A ``PoseStamped`` carries the body pose only, not the suspension angles and contacts, so the node solves the full
+posture again on the terrain it received, with the posture estimator's geometry and contact model (parameters
+``geometry``, ``contact_model``), as the estimator solves it (:class:`rover_model.pose_tracking.PoseTracker`);
+only when the terrain, the pose or the contact model changes.
 
 Forces
 ------
@@ -83,15 +76,15 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rover_model.attitude import yaw_roll_pitch_rad
-from rover_model.body_pose import CONTACT_MODELS, solve_posture_at_body
+from rover_model.body_pose import CONTACT_MODELS
 from rover_model.energy import EnergyMeter
-from rover_model.errors import OffMapError, RoverModelError
+from rover_model.errors import RoverModelError
 from rover_model.force_estimate import ForceEstimate, estimate_forces, motor_power_w
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.health import Level, orientation_error_rad, rover_level, wheel_level
 from rover_model.kinematics import Posture
 from rover_model.planar import WheelState
+from rover_model.pose_tracking import PoseTracker
 from rover_model.stability import stability_margin
 from rover_model.terrain import Terrain
 from rover_msgs_py import markers
@@ -186,9 +179,8 @@ class ForceEstimator(Node):
         self._wheels: _Wheels | None = None
         self._wheels_fault = _WAITING[JOINT_STATES_TOPIC]
         self._posture: Posture | None = None
-        self._posture_key = None
         self._posture_fault = ""
-        self._offset_m = None            # wheel-to-body offset of the last posture: the next solution's start
+        self._tracker = PoseTracker(self.geometry)
         self._margins = None
         self._orientation_error_rad = math.nan
         self._estimate: ForceEstimate | None = None
@@ -309,26 +301,17 @@ class ForceEstimator(Node):
     def _update_posture(self) -> str:
         """Solve the posture if the terrain, pose or contact model changed; return the fault ('' if none)."""
         pose = self._pose
-        key = (self._terrain.fingerprint, pose.position_m.tobytes(), pose.quaternion_xyzw.tobytes(),
-               self._p["contact_model"])
-        if key == self._posture_key:
-            return self._posture_fault
-        self._posture_key, self._posture, self._margins = key, None, None
-        try:
-            yaw = float(yaw_roll_pitch_rad(pose.quaternion_xyzw)[0])
-            solution = solve_posture_at_body(self._terrain, self.geometry, float(pose.position_m[0]),
-                                             float(pose.position_m[1]), yaw, contact=self._p["contact_model"],
-                                             offset_guess_m=self._offset_m)
-            posture = solution.posture
-            margins = stability_margin(posture, self.geometry)
-        except OffMapError as error:
-            self._posture_fault = f"posture off the map: {error}"
-        except RoverModelError as error:
-            self._posture_fault = f"no posture solution: {error}"
-        else:
-            self._posture, self._margins, self._posture_fault = posture, margins, ""
-            self._offset_m = solution.offset_m
-            self._orientation_error_rad = orientation_error_rad(pose.quaternion_xyzw, posture)
+        if self._tracker.update(self._terrain, pose.position_m, pose.quaternion_xyzw, self._p["contact_model"]):
+            self._posture, self._margins, self._posture_fault = None, None, self._tracker.fault
+            posture = self._tracker.posture
+            if posture is not None:
+                try:
+                    self._margins = stability_margin(posture, self.geometry)
+                except RoverModelError as error:
+                    self._posture_fault = f"no posture solution: {error}"
+                else:
+                    self._posture = posture
+                    self._orientation_error_rad = orientation_error_rad(pose.quaternion_xyzw, posture)
         return self._posture_fault
 
     def _update(self) -> None:
