@@ -136,7 +136,7 @@ BASE_FRAME = "base_link"
 # --------------------------------------------------------------------------------------------------------- joints
 #: Wheel joint names, in the core's wheel order (``"wheel_" + rover_model.kinematics.WHEEL_NAMES``).
 WHEEL_JOINTS: tuple[str, ...] = tuple(f"wheel_{name}" for name in WHEEL_NAMES)
-#: Suspension joint names, in the order of ``Posture.suspension_angles_rad``: ``rover_model.kinematics.SUSPENSION_NAMES``.
+#: Suspension joint names in the order of ``Posture.suspension_angles_rad``: ``kinematics.SUSPENSION_NAMES``.
 SUSPENSION_JOINTS: tuple[str, ...] = tuple(SUSPENSION_NAMES)
 #: Number of wheels.
 N_WHEELS = len(WHEEL_JOINTS)

@@ -77,8 +77,10 @@ class ParameterSpec:
     low_exclusive : bool
         The range's lower end is excluded (rclpy's ranges include it; :meth:`refusal` excludes it).
     check : callable, optional
-        (This and the fields above it: keyword-only.) ``check(value)`` raises ``ValueError`` (the core's errors are ``ValueError``\\ s) with the reason if a
+        ``check(value)`` raises ``ValueError`` (the core's errors are ``ValueError``\\ s) with the reason if a
         value is not usable on its own (a file that does not exist, a name no factory knows).
+
+    The fields after ``description`` are keyword-only.
     """
 
     name: str

@@ -16,6 +16,15 @@ Skid steering (:func:`rover_traction.steering.desired_wheel_speeds`, with the tr
 ``/cmd_vel`` every wheel gets ``default_speed_m_s / r``.  With ``cmd_vel_timeout_s`` > 0, a ``/cmd_vel`` older than
 that on the node's clock (sim time when ``use_sim_time`` is true) gives zero desired speeds until the next one.
 
+Model context
+-------------
+A controller that uses the rover model (:attr:`~rover_traction.controller.TractionController.uses_model_context`)
+gets a :class:`~rover_traction.controller.ModelContext` with each sample: the ``geometry``, the posture at the
+newest ``/posture`` on the newest ``/terrain`` (solved as the force estimator solves it, contact model
+:data:`CONTEXT_CONTACT_MODEL`) and the normal forces of the newest ``/wheel_contacts/<wheel joint>`` wrenches, each
+once its inputs arrived (None before); no topic carries a friction estimate, so ``mu_static`` is None.  The node
+subscribes to those topics only while such a controller is active; the present controllers use none.
+
 Control period
 --------------
 The period ``dt`` of a step is the difference of the header stamps of two consecutive valid samples (sim time
@@ -63,7 +72,8 @@ watchdog holds zero torque.  Keys (:data:`~rover_msgs_py.interface.CONTROLLER_DI
 ``bad_samples``, ``bad_cmd_vel``, ``period_s`` (last measured ``dt``), ``mean_period_s`` (mean ``dt`` since the
 previous status), ``control_period_s`` (nominal), ``desired_right_rad_s``, ``desired_left_rad_s``,
 ``cmd_vel_speed_m_s``, ``cmd_vel_yaw_rate_rad_s``, ``cmd_vel_age_s``, ``cmd_vel_timed_out``, ``torques_nm``,
-``geometry``, ``last_error``.  Ages and periods not yet defined are ``nan``.
+``geometry``, ``last_error``, ``model_context`` (the context's fields known, ``unused`` when the controller uses
+none).  Ages and periods not yet defined are ``nan``.
 
 Parameters
 ----------
@@ -99,20 +109,25 @@ from rclpy.parameter import Parameter
 
 from rover_model.errors import RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
-from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, joint_values, seconds_from_stamp,
-                                       torques_to_command, twist_to_velocity)
+from rover_model.pose_tracking import PoseTracker
+from rover_model.terrain import Terrain
+from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, joint_values, pointcloud_to_terrain,
+                                       pose_stamped_to_arrays, seconds_from_stamp, torques_to_command,
+                                       twist_to_velocity, wrench_to_contact)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (CMD_VEL_TOPIC, CONTROLLER_DIAGNOSTIC_KEYS, DIAGNOSTICS_TOPIC,
-                                     JOINT_STATES_TOPIC, N_WHEELS, WHEEL_EFFORT_COMMAND_TOPIC, WHEEL_JOINTS,
+                                     JOINT_STATES_TOPIC, MAP_FRAME, N_WHEELS, POSTURE_TOPIC, TERRAIN_TOPIC,
+                                     WHEEL_CONTACT_TOPICS, WHEEL_EFFORT_COMMAND_TOPIC, WHEEL_JOINTS,
                                      create_publisher, create_subscription)
 from rover_msgs_py.node_runtime import STARTUP_ERRORS, run_node
 from rover_msgs_py.parameters import ParameterSpec, ParameterTable
-from rover_traction.controller import TractionController, WheelMeasurements
+from rover_traction.controller import ModelContext, TractionController, WheelMeasurements
 from rover_traction.registry import (CONTROLLER_NAMES, CONTROLLERS, controller_entry, gain_fields,
                                      make_controller, params_from_gains)
 from rover_traction.steering import RIGHT_WHEELS, desired_wheel_speeds
 
-__all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "PARAMETERS", "PARAMETER_DEFAULTS",
+__all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "CONTEXT_CONTACT_MODEL", "PARAMETERS",
+           "PARAMETER_DEFAULTS",
            "NodeSettings", "settings_from_parameters", "TractionControllerNode", "main"]
 
 #: Period of the watchdog's check of the sample age, s (steady clock).
@@ -121,6 +136,9 @@ WATCHDOG_PERIOD_S = 0.05
 ZERO_REPEAT_PERIOD_S = 1.0
 #: Least interval between two log lines about the same kind of bad input, s.
 LOG_THROTTLE_S = 2.0
+
+#: Contact model of the posture of the model context.
+CONTEXT_CONTACT_MODEL = "exact"
 
 _NS_PER_S = 1_000_000_000
 
@@ -225,6 +243,93 @@ def _stamp_ns(stamp) -> int:
     return int(stamp.sec) * _NS_PER_S + int(stamp.nanosec)
 
 
+class _ModelContextSource:
+    """The model context of the controller from the graph, while the active controller uses one.
+
+    The terrain (``/terrain``) and the estimated body pose (``/posture``) give the posture, solved as the force
+    estimator solves it (:class:`rover_model.pose_tracking.PoseTracker`, :data:`CONTEXT_CONTACT_MODEL`); the force
+    estimator's wrenches (``/wheel_contacts/<wheel joint>``) the normal forces.  Subscribed only while needed.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._subscriptions = []
+        self._clear()
+
+    def _clear(self) -> None:
+        self._terrain: Terrain | None = None
+        self._pose = None
+        self._normal_forces_n = np.full(N_WHEELS, math.nan)
+        self._tracker: PoseTracker | None = None
+
+    @property
+    def active(self) -> bool:
+        """Whether the inputs are subscribed."""
+        return bool(self._subscriptions)
+
+    def start(self) -> None:
+        """Subscribe to the inputs (nothing if subscribed)."""
+        if self.active:
+            return
+        node = self._node
+        self._subscriptions = [create_subscription(node, TERRAIN_TOPIC, self._on_terrain),
+                               create_subscription(node, POSTURE_TOPIC, self._on_pose)]
+        self._subscriptions += [create_subscription(node, topic, self._wrench_callback(i))
+                                for i, topic in enumerate(WHEEL_CONTACT_TOPICS)]
+
+    def stop(self) -> None:
+        """Unsubscribe and forget the inputs."""
+        for subscription in self._subscriptions:
+            self._node.destroy_subscription(subscription)
+        self._subscriptions = []
+        self._clear()
+
+    def _rejected(self, topic: str, error: Exception) -> None:
+        self._node.get_logger().warn(f"model context: ignored {topic}: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+
+    def _on_terrain(self, msg) -> None:
+        try:
+            self._terrain = pointcloud_to_terrain(msg, name="terrain")
+        except MessageError as error:
+            self._rejected(TERRAIN_TOPIC, error)
+
+    def _on_pose(self, msg) -> None:
+        try:
+            self._pose = pose_stamped_to_arrays(msg, frame_id=MAP_FRAME)
+        except MessageError as error:
+            self._rejected(POSTURE_TOPIC, error)
+
+    def _wrench_callback(self, wheel: int):
+        def on_wrench(msg) -> None:
+            try:
+                self._normal_forces_n[wheel] = wrench_to_contact(msg).normal_force_n
+            except MessageError as error:
+                self._rejected(WHEEL_CONTACT_TOPICS[wheel], error)
+        return on_wrench
+
+    def context(self, geometry: RoverGeometry) -> ModelContext:
+        """The context now: the geometry, and the posture and normal forces once their inputs arrived."""
+        posture = None
+        if self._terrain is not None and self._pose is not None:
+            if self._tracker is None or self._tracker.geometry is not geometry:
+                self._tracker = PoseTracker(geometry)
+            self._tracker.update(self._terrain, *self._pose, CONTEXT_CONTACT_MODEL)
+            posture = self._tracker.posture
+        forces = self._normal_forces_n if np.all(np.isfinite(self._normal_forces_n)) else None
+        return ModelContext(geometry=geometry, posture=posture, normal_forces_n=forces)
+
+    def known(self) -> str:
+        """The context's fields known now, as text (``"unused"`` while not subscribed)."""
+        if not self.active:
+            return "unused"
+        known = ["geometry"]
+        if self._terrain is not None and self._pose is not None:
+            known.append("posture")
+        if np.all(np.isfinite(self._normal_forces_n)):
+            known.append("normal_forces_n")
+        return ", ".join(known)
+
+
 class TractionControllerNode(Node):
     """Steps a traction controller on each ``/joint_states`` sample and publishes the wheel torques."""
 
@@ -245,6 +350,7 @@ class TractionControllerNode(Node):
 
         # Controller state.
         self._torques = np.zeros(N_WHEELS)          # the torques last commanded, N m
+        self._model_context = _ModelContextSource(self)
         self._controller = self._build_controller(self._settings.controller)
         self._prev_stamp_ns: int | None = None       # stamp of the last valid sample (None: next step restarts)
         self._first_sample_ns: int | None = None     # steady time of the first sample, valid or not
@@ -327,9 +433,14 @@ class TractionControllerNode(Node):
         self._publish_diagnostics()
 
     def _build_controller(self, name: str) -> TractionController:
-        """A controller of the current settings, reset with the torques last commanded (bumpless)."""
+        """A controller of the current settings, reset with the torques last commanded (bumpless); its model
+        context subscribed if it uses one."""
         controller = make_controller(name, self._settings.params_of(name))
         controller.reset(self._torques)
+        if controller.uses_model_context:
+            self._model_context.start()
+        else:
+            self._model_context.stop()
         return controller
 
     def _time_text(self) -> str:
@@ -408,7 +519,9 @@ class TractionControllerNode(Node):
                 self._period_sum_s += measured_s
                 self._period_count += 1
         try:
-            measurements = WheelMeasurements(speeds, self._desired_speeds(), time_s=self._last_stamp_s)
+            context = self._model_context.context(s.geometry) if self._controller.uses_model_context else None
+            measurements = WheelMeasurements(speeds, self._desired_speeds(), time_s=self._last_stamp_s,
+                                             context=context)
             torques = self._controller.step(measurements, dt_s)
             command = torques_to_command(torques)
         except (RoverModelError, MessageError) as error:  # not expected: the inputs were checked
@@ -483,7 +596,7 @@ class TractionControllerNode(Node):
             "desired_left_rad_s": float(desired[~RIGHT_WHEELS][0]),
             "cmd_vel_speed_m_s": speed, "cmd_vel_yaw_rate_rad_s": yaw_rate, "cmd_vel_age_s": cmd_age_s,
             "cmd_vel_timed_out": timed_out, "torques_nm": self._torques_text(),
-            "geometry": s.geometry.name, "last_error": self._last_error,
+            "geometry": s.geometry.name, "last_error": self._last_error, "model_context": self._model_context.known(),
         })
         self._period_sum_s, self._period_count = 0.0, 0
         status = diagnostic_status(f"{self.get_name()}: traction controller", level, message, values)
