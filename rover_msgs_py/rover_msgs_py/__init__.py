@@ -4,7 +4,10 @@ Each message is turned into numpy arrays or :mod:`rover_model` dataclasses once,
 at the boundary, so that nothing past it touches ROS.
 
 * :mod:`rover_msgs_py.interface` - topic names, message types, QoS profiles,
-  frames, joint names and diagnostic keys: the rover's ROS interface.
+  frames, joint names and diagnostic keys: the rover's ROS interface, and the
+  helpers that make every node's publishers, subscriptions, services and clients.
+* :mod:`rover_msgs_py.parameters` - ``ParameterSpec`` / ``ParameterTable``: how
+  every node declares, describes and checks its parameters.
 * :mod:`rover_msgs_py.conversions` - pure functions between messages and arrays,
   validating what comes in.
 * :mod:`rover_msgs_py.errors` - :class:`MessageError`, raised for malformed messages.
@@ -26,15 +29,21 @@ from rover_msgs_py.conversions import (WheelContact, clock_message, command_to_t
                                        wrench_to_contact)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.interface import (BASE_FRAME, CLOCK_QOS, COMMAND_QOS, MAP_FRAME, ODOM_FRAME, RELIABLE_QOS,
-                                     SENSOR_QOS, SUSPENSION_JOINTS, TERRAIN_QOS, TOPICS, WHEEL_CONTACT_TOPICS,
-                                     WHEEL_JOINTS, TopicSpec, contact_frame_id, wheel_contact_topic, wheel_index)
+                                     SENSOR_QOS, SUSPENSION_JOINTS, TERRAIN_QOS, TOPIC_TABLE, TOPICS,
+                                     WHEEL_CONTACT_TOPICS, WHEEL_JOINTS, TopicSpec, contact_frame_id,
+                                     create_client, create_publisher, create_service, create_subscription,
+                                     wheel_contact_topic, wheel_index)
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 
 __all__ = [
     "MessageError",
     # interface
-    "TOPICS", "TopicSpec", "TERRAIN_QOS", "SENSOR_QOS", "RELIABLE_QOS", "COMMAND_QOS", "CLOCK_QOS",
+    "TOPICS", "TOPIC_TABLE", "TopicSpec", "TERRAIN_QOS", "SENSOR_QOS", "RELIABLE_QOS", "COMMAND_QOS", "CLOCK_QOS",
     "MAP_FRAME", "ODOM_FRAME", "BASE_FRAME", "WHEEL_JOINTS", "SUSPENSION_JOINTS", "WHEEL_CONTACT_TOPICS",
     "wheel_contact_topic", "contact_frame_id", "wheel_index",
+    "create_publisher", "create_subscription", "create_service", "create_client",
+    # parameters
+    "ParameterSpec", "ParameterTable",
     # conversions
     "stamp_from_seconds", "seconds_from_stamp", "clock_message",
     "terrain_to_pointcloud", "pointcloud_to_terrain",
