@@ -153,6 +153,11 @@ if (WHEEL_JOINTS, SUSPENSION_JOINTS) != (
 
 
 # --------------------------------------------------------------------------------------------------------- topics
+def _interface_name(cls: type, kind: str) -> str:
+    """``<package>/<kind>/<Name>`` of a message or service class (``kind`` ``"msg"`` or ``"srv"``)."""
+    return f"{cls.__module__.split('.')[0]}/{kind}/{cls.__name__}"
+
+
 @dataclass(frozen=True)
 class TopicSpec:
     """One topic of the interface.
@@ -180,8 +185,7 @@ class TopicSpec:
     @property
     def type_name(self) -> str:
         """Full interface name, e.g. ``"sensor_msgs/msg/PointCloud2"`` (as bags and ``ros2 topic`` write it)."""
-        module = self.msg_type.__module__.split(".")[0]
-        return f"{module}/msg/{self.msg_type.__name__}"
+        return _interface_name(self.msg_type, "msg")
 
 
 TERRAIN_TOPIC = "/terrain"
@@ -331,8 +335,7 @@ class ServiceSpec:
     @property
     def type_name(self) -> str:
         """Full interface name, e.g. ``"std_srvs/srv/Trigger"``."""
-        module = self.srv_type.__module__.split(".")[0]
-        return f"{module}/srv/{self.srv_type.__name__}"
+        return _interface_name(self.srv_type, "srv")
 
 
 #: The simulator's reset: the trial restarts at its start pose, at rest; ``/clock`` keeps running forward.
