@@ -41,13 +41,14 @@ def test_docstring_and_readme_tables_are_the_table_s(iface):
 
 def test_renderings_follow_the_table(iface, monkeypatch):
     row = next(r for r in iface.TOPIC_TABLE if r.name == iface.ODOM_TOPIC)
-    assert "| `/odom` | `nav_msgs/Odometry` | `RELIABLE_QOS` (reliable, volatile, depth 10) | sim |" in \
-        iface.topic_table_markdown()
-    changed = tuple(dataclasses.replace(r, qos=iface.SENSOR_QOS) if r is row else r for r in iface.TOPIC_TABLE)
-    monkeypatch.setattr(iface, "TOPIC_TABLE", changed)
-    assert "| `/odom` | `nav_msgs/Odometry` | `SENSOR_QOS` (best effort, volatile, depth 5) | sim |" in \
-        iface.topic_table_markdown()
-    assert re.search(r"``/odom``\s+``nav_msgs/Odometry``\s+SENSOR_QOS", iface.topic_table_rst())
+    for profile in (row.qos, iface.SENSOR_QOS if row.qos is not iface.SENSOR_QOS else iface.RELIABLE_QOS):
+        table = tuple(dataclasses.replace(r, qos=profile) if r is row else r for r in iface.TOPIC_TABLE)
+        monkeypatch.setattr(iface, "TOPIC_TABLE", table)
+        reliability = {iface.SENSOR_QOS: "best effort", iface.RELIABLE_QOS: "reliable"}[profile]
+        depth = profile.depth
+        assert (f"| `/odom` | `nav_msgs/Odometry` | `{iface.qos_name(profile)}` ({reliability}, volatile, depth "
+                f"{depth}) | sim |") in iface.topic_table_markdown()
+        assert re.search(rf"``/odom``\s+``nav_msgs/Odometry``\s+{iface.qos_name(profile)}", iface.topic_table_rst())
 
 
 def test_topics_expand_the_wheel_contact_row(iface):

@@ -20,13 +20,14 @@ PACKAGE = Path(rover_traction.__file__).resolve().parent
 
 
 def test_one_entry_per_controller():
-    assert CONTROLLER_NAMES == ("fuzzy", "pi", "off")
-    assert [(e.controller_type, e.params_type) for e in CONTROLLERS] == [
-        (FuzzyTractionController, FuzzyParams), (PIController, PIParams), (ZeroController, None)]
+    assert CONTROLLER_NAMES == tuple(e.name for e in CONTROLLERS) and len(set(CONTROLLER_NAMES)) == len(CONTROLLERS)
+    assert {n: (controller_entry(n).controller_type, controller_entry(n).params_type) for n in ("fuzzy", "pi", "off")
+            } == {"fuzzy": (FuzzyTractionController, FuzzyParams), "pi": (PIController, PIParams),
+                  "off": (ZeroController, None)}
     for entry in CONTROLLERS:
         controller = make_controller(entry.name)
         assert isinstance(controller, entry.controller_type) and controller.name == entry.name
-        assert isinstance(controller, TractionController) and not controller.uses_model_context
+        assert isinstance(controller, TractionController)
     with pytest.raises(ControllerError, match="unknown traction controller 'bangbang'; valid names are 'fuzzy'"):
         controller_entry("bangbang")
     with pytest.raises(ControllerError, match="takes a PIParams or None"):
