@@ -44,7 +44,7 @@ def test_renderings_follow_the_table(iface, monkeypatch):
     for profile in (row.qos, iface.SENSOR_QOS if row.qos is not iface.SENSOR_QOS else iface.RELIABLE_QOS):
         table = tuple(dataclasses.replace(r, qos=profile) if r is row else r for r in iface.TOPIC_TABLE)
         monkeypatch.setattr(iface, "TOPIC_TABLE", table)
-        reliability = {iface.SENSOR_QOS: "best effort", iface.RELIABLE_QOS: "reliable"}[profile]
+        reliability = "best effort" if profile is iface.SENSOR_QOS else "reliable"
         depth = profile.depth
         assert (f"| `/odom` | `nav_msgs/Odometry` | `{iface.qos_name(profile)}` ({reliability}, volatile, depth "
                 f"{depth}) | sim |") in iface.topic_table_markdown()
