@@ -40,9 +40,10 @@ def test_docstring_and_readme_tables_are_the_table_s(iface):
 
 
 def test_renderings_follow_the_table(iface, monkeypatch):
-    row = next(r for r in iface.TOPIC_TABLE if r.name == iface.ODOM_TOPIC)
+    original = iface.TOPIC_TABLE
+    row = next(r for r in original if r.name == iface.ODOM_TOPIC)
     for profile in (row.qos, iface.SENSOR_QOS if row.qos is not iface.SENSOR_QOS else iface.RELIABLE_QOS):
-        table = tuple(dataclasses.replace(r, qos=profile) if r is row else r for r in iface.TOPIC_TABLE)
+        table = tuple(dataclasses.replace(r, qos=profile) if r is row else r for r in original)
         monkeypatch.setattr(iface, "TOPIC_TABLE", table)
         reliability = "best effort" if profile is iface.SENSOR_QOS else "reliable"
         depth = profile.depth
