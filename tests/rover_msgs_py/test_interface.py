@@ -110,9 +110,9 @@ def test_helpers_take_the_table_s_profile_and_start_up_overrides(iface, rclpy_se
         iface.create_publisher(node, iface.wheel_contact_topic("wheel_front_left"))
         iface.create_publisher(node, iface.IMU_TOPIC)
     watcher = rclpy_session("watcher")
-    expected = {("plain_endpoints", iface.ODOM_TOPIC): ReliabilityPolicy.RELIABLE,
-                ("plain_endpoints", "/wheel_contacts/wheel_front_left"): ReliabilityPolicy.RELIABLE,
-                ("plain_endpoints", iface.IMU_TOPIC): ReliabilityPolicy.BEST_EFFORT,
+    table = {topic: iface.TOPICS[topic].qos.reliability
+             for topic in (iface.ODOM_TOPIC, "/wheel_contacts/wheel_front_left", iface.IMU_TOPIC)}
+    expected = {**{("plain_endpoints", topic): reliability for topic, reliability in table.items()},
                 ("overridden_endpoints", iface.ODOM_TOPIC): ReliabilityPolicy.BEST_EFFORT,
                 ("overridden_endpoints", "/wheel_contacts/wheel_front_left"): ReliabilityPolicy.BEST_EFFORT,
                 ("overridden_endpoints", iface.IMU_TOPIC): ReliabilityPolicy.RELIABLE}
