@@ -124,7 +124,8 @@ def test_helpers_take_the_table_s_profile_and_start_up_overrides(iface, rclpy_se
         assert info.topic_type == iface.TOPICS[topic].type_name
     # The overrides went into the endpoints' own profiles, not into the interface's.
     assert (iface.SENSOR_QOS, iface.RELIABLE_QOS) == before
-    assert overridden.get_parameter("qos_overrides./odom.subscription.depth").value == iface.RELIABLE_QOS.depth
+    depth = overridden.get_parameter("qos_overrides./odom.subscription.depth").value
+    assert depth == iface.TOPICS[iface.ODOM_TOPIC].qos.depth
 
 
 def test_helpers_refuse_what_the_interface_does_not_name(iface, rclpy_session):
