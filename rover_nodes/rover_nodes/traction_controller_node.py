@@ -127,8 +127,7 @@ from rover_traction.registry import (CONTROLLER_NAMES, CONTROLLERS, controller_e
 from rover_traction.steering import RIGHT_WHEELS, desired_wheel_speeds
 
 __all__ = ["WATCHDOG_PERIOD_S", "ZERO_REPEAT_PERIOD_S", "LOG_THROTTLE_S", "CONTEXT_CONTACT_MODEL", "PARAMETERS",
-           "PARAMETER_DEFAULTS",
-           "NodeSettings", "settings_from_parameters", "TractionControllerNode", "main"]
+           "PARAMETER_DEFAULTS", "NodeSettings", "settings_from_parameters", "TractionControllerNode", "main"]
 
 #: Period of the watchdog's check of the sample age, s (steady clock).
 WATCHDOG_PERIOD_S = 0.05
