@@ -1,9 +1,10 @@
 """Skid steering: the desired wheel speeds of a body velocity command.
 
 A rocker-bogie rover without steered wheels turns by driving its sides at different speeds.  For a body forward
-speed ``v`` and yaw rate ``w`` (REP 103: x forward, positive ``w`` turns left) each wheel of a side rolls at the
-speed of that side's track, ``v -+ w b / 2`` for a track width ``b``, so its angular speed is that over the wheel
-radius ``r``.  The traction controller node turns ``/cmd_vel`` into its controllers' desired speeds with it.
+speed ``v`` and yaw rate ``w`` (REP 103: x forward, y left, positive ``w`` turns left) each wheel of a side rolls
+at the speed of that side's track, the body's velocity at ``y = -+ b / 2``: ``v + w b / 2`` on the right (the
+outer side of a left turn) and ``v - w b / 2`` on the left, for a track width ``b``; its angular speed is that over
+the wheel radius ``r``.  The traction controller node turns ``/cmd_vel`` into its controllers' desired speeds with it.
 """
 
 from __future__ import annotations
@@ -35,10 +36,10 @@ def desired_wheel_speeds(speed_m_s: float, yaw_rate_rad_s: float, geometry: Rove
     Returns
     -------
     numpy.ndarray, shape (6,)
-        Wheel angular speeds, rad/s, wheel order: ``(v - w b / 2) / r`` on the right wheels,
-        ``(v + w b / 2) / r`` on the left wheels.
+        Wheel angular speeds, rad/s, wheel order: ``(v + w b / 2) / r`` on the right wheels,
+        ``(v - w b / 2) / r`` on the left wheels.
     """
     half_track_m = 0.5 * geometry.track_width_m
-    right = (speed_m_s - yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
-    left = (speed_m_s + yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
+    right = (speed_m_s + yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
+    left = (speed_m_s - yaw_rate_rad_s * half_track_m) / geometry.wheel_radius_m
     return np.where(RIGHT_WHEELS, right, left)

@@ -294,15 +294,15 @@ def test_cmd_vel_bad_samples_watchdog_and_sigterm(ros, client, start_node, ros_w
             stamp += SAMPLE_NS
         return got
 
-    # (1) /cmd_vel gives the skid-steering speeds: a left turn (w > 0) slows the right wheels.
+    # (1) /cmd_vel gives the skid-steering speeds: a left turn (w > 0) slows the left (inner) wheels.
     for v, w in [(0.02, 0.1), (0.03, -0.15)]:
         twist = ros.Twist()
         twist.linear.x, twist.angular.z = v, w
         client.cmd_vel_pub.publish(twist)
         client.wait_status(node, cmd_vel_speed_m_s=repr(v), cmd_vel_yaw_rate_rad_s=repr(w))
-        desired = np.where(right, (v - w * half_track) / radius, (v + w * half_track) / radius)
+        desired = np.where(right, (v + w * half_track) / radius, (v - w * half_track) / radius)
         torques = run(4, desired)
-        inner = right if w > 0 else ~right
+        inner = ~right if w > 0 else right
         assert (desired[inner] < desired[~inner]).all() and (torques[inner] < torques[~inner]).all()
     status = client.wait_status(node, ros.DiagnosticStatus.OK, steps="8")
     assert float(values(status)["desired_right_rad_s"]) == pytest.approx(desired[0], abs=1e-12)

@@ -15,12 +15,13 @@ def test_skid_steering_reference_values():
     g = preset("fsrl")
     r, b = g.wheel_radius_m, g.track_width_m
     assert_allclose(desired_wheel_speeds(0.025, 0.0, g), np.full(6, 0.025 / r), rtol=1e-15)
-    # On the spot at w = 0.1 rad/s: the right side at -w b / 2 / r, the left side at +w b / 2 / r.
+    # Turning left on the spot at w = 0.1 rad/s (REP 103: counter-clockwise seen from above): the right wheels
+    # (at y = -b/2) roll forward at w b / 2 / r, the left wheels (y = +b/2) backward.
     spin = 0.1 * b / 2.0 / r
-    assert_allclose(desired_wheel_speeds(0.0, 0.1, g), [-spin] * 3 + [spin] * 3, rtol=1e-15)
-    # v = 0.02 m/s, w = -0.05 rad/s: right (v + 0.05 b/2) / r, left (v - 0.05 b/2) / r.
+    assert_allclose(desired_wheel_speeds(0.0, 0.1, g), [spin] * 3 + [-spin] * 3, rtol=1e-15)
+    # v = 0.02 m/s, w = -0.05 rad/s (a right turn): right (inner) (v - 0.05 b/2) / r, left (v + 0.05 b/2) / r.
     assert_allclose(desired_wheel_speeds(0.02, -0.05, g),
-                    [(0.02 + 0.025 * b) / r] * 3 + [(0.02 - 0.025 * b) / r] * 3, rtol=1e-15)
+                    [(0.02 - 0.025 * b) / r] * 3 + [(0.02 + 0.025 * b) / r] * 3, rtol=1e-15)
     # The lab rover: r = 0.05 m, b = 0.2902 m.
-    assert_allclose(desired_wheel_speeds(0.02, -0.05, g)[[0, 3]], [0.5451, 0.2549], rtol=1e-12)
+    assert_allclose(desired_wheel_speeds(0.02, -0.05, g)[[0, 3]], [0.2549, 0.5451], rtol=1e-12)
     assert_allclose(desired_wheel_speeds(0.025, 0.0, g), 0.5, rtol=1e-12)
