@@ -93,6 +93,7 @@ from rclpy.parameter import Parameter
 
 from rover_model.errors import RoverModelError
 from rover_model.geometry import PRESETS, preset
+from rover_model.terrain import StepThenSlopeLayout
 from rover_msgs_py.conversions import (clock_message, command_to_torques, diagnostic_array, diagnostic_status,
                                        imu_message, odometry_message, rover_joint_state, stamp_from_seconds)
 from rover_msgs_py.errors import MessageError
@@ -134,13 +135,15 @@ class SimConfigurationError(RuntimeError):
 
 # ------------------------------------------------------------------------------------------------------ parameters
 _DEFAULT_SENSORS = SensorParams()
+# The custom scenario's defaults are the thesis's step-then-slope course (to the micrometre and the degree).
+_CUSTOM_DEFAULTS = StepThenSlopeLayout()
 
 #: Every parameter of the node, in declaration order.
 PARAMETERS = ParameterTable([
     ParameterSpec("scenario", "step_then_slope", "task of rover_traction.tasks", choices=TASK_NAMES),
-    ParameterSpec("custom_slope_deg", 20.0, "slope of the custom scenario after its step (0: none)", unit="deg",
+    ParameterSpec("custom_slope_deg", round(math.degrees(_CUSTOM_DEFAULTS.slope_angle_rad), 6), "slope of the custom scenario after its step (0: none)", unit="deg",
                   range=(0.0, 45.0)),
-    ParameterSpec("custom_step_height_m", 0.0762, "step of the custom scenario (0: none)", unit="m",
+    ParameterSpec("custom_step_height_m", round(_CUSTOM_DEFAULTS.step_height_m, 6), "step of the custom scenario (0: none)", unit="m",
                   range=(0.0, 0.3)),
     ParameterSpec("geometry", "fsrl", "rover geometry preset", choices=tuple(sorted(PRESETS))),
     ParameterSpec("mu_static", 0.0, "static wheel-ground friction coefficient (0: the scenario's own)", unit="1",
