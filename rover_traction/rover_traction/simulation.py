@@ -1036,7 +1036,7 @@ class RoverSimulator:
 def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
              sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
              trace: bool = False, progress=None, path_step_m: float = 0.002,
-             hold_start: bool = True) -> SimulationResult:
+             hold_start: bool = True, plant=None) -> SimulationResult:
     """Run ``n_trials`` randomised trials of a task in lockstep with one (batched) controller.
 
     Parameters
@@ -1062,13 +1062,18 @@ def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, contro
         Start the controller from the torques that hold the rover at rest at its nominal start (the static
         distribution of least slip ratio, :func:`rover_model.statics.solve_statics` with ``objective="traction"``),
         as a rover that was parked there; zero torques otherwise (or where no static equilibrium exists).
+    plant : callable, optional
+        Builds the plant instead of :class:`RoverSimulator` (``path_step_m`` is then not passed), called as
+        ``plant(task, n_trials=, seed=, control_rate_hz=, sensors=, randomisation=, hold_start=)``, e.g.
+        :class:`rover_traction.mujoco_plant.MujocoPlant` or a ``functools.partial`` of it with its settings.
 
     Returns
     -------
     SimulationResult
     """
-    sim = RoverSimulator(task, n_trials=n_trials, seed=seed, control_rate_hz=control_rate_hz, sensors=sensors,
-                         randomisation=randomisation, path_step_m=path_step_m, hold_start=hold_start)
+    common = dict(n_trials=n_trials, seed=seed, control_rate_hz=control_rate_hz, sensors=sensors,
+                  randomisation=randomisation, hold_start=hold_start)
+    sim = (RoverSimulator(task, path_step_m=path_step_m, **common) if plant is None else plant(task, **common))
     n, dt = sim.n_trials, sim.dt_s
     omega_d = np.full((n, 6), task.desired_wheel_speed_rad_s)
     controller.reset(sim.initial_torques_nm)
@@ -1081,7 +1086,7 @@ def simulate(task: Task, controller, *, n_trials: int = 1, seed: int = 0, contro
             break
         time = sim.time_s
         held = sim.sample_tachometers()
-        alive0 = not sim._i[0, _I_DONE]
+        alive0 = rec is not None and not sim.done[0]
         command = np.asarray(controller.step(WheelMeasurements(held, omega_d, time_s=time), dt), dtype=float)
         sim.advance(command)
         steps = step + 1
