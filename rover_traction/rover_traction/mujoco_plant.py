@@ -44,16 +44,26 @@ __all__ = ["MujocoPlant"]
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
-_ELLIPTIC = int(mujoco.mjtCone.mjCONE_ELLIPTIC)
+_STICK, _SLIP_FORWARD, _SLIP_BACKWARD, _LIFTED = (int(s) for s in WheelState)
 _ZERO3 = np.zeros(3)
 _NO_FORCES = np.zeros((0, 3))
 
 
-def _motor_kernel(command, qvel, dofs, k_out, i_max, omega_max, resistance, ctrl, actuators, drive):
-    """The motor model 5-1 of one physics step: the current the command asks (``command / k_out``) limited by the
-    rating and by the 8 rpm envelope at each wheel's speed (the torque in the direction of motion falls to zero at
-    ``omega_max``); writes the drive torques ``k_out i`` into ``drive`` and the actuators' ``ctrl``, returns the
-    winding power ``sum R i^2``, W (the frictions act in MuJoCo as joint damping and frictionloss)."""
+# Columns of a trial's running totals (MujocoPlant._totals).
+(_T_ENERGY, _T_WORK, _T_FORCE, _T_DEPTH, _T_RATIO, _T_RISE, _T_E0, _T_POWER) = range(8)
+_T_WIDTH = 8
+
+
+def _motor_kernel(command, qvel, qpos, energy, ctrl, dofs, qadr, actuators, k_out, i_max, omega_max, resistance,
+                  drive, before, totals):
+    """Before a physics step's second half: the motor model 5-1, the current the command asks (``command / k_out``)
+    limited by the rating and by the 8 rpm envelope at each wheel's speed (the torque in the direction of motion
+    falls to zero at ``omega_max``); writes the drive torques ``k_out i`` into ``drive`` and the actuators' ``ctrl``,
+    the winding power ``sum R i^2`` (W) and the mechanical energy's rise above its start plus the motors' work so
+    far into ``totals``, and the wheel angles into ``before`` (the frictions act in MuJoCo as joint damping and
+    frictionloss)."""
+    rise = energy[0] + energy[1] - totals[_T_E0] - totals[_T_WORK]
+    totals[_T_RISE] = max(totals[_T_RISE], rise)
     power = 0.0
     for j in range(6):
         omega = qvel[dofs[j]]
@@ -65,22 +75,30 @@ def _motor_kernel(command, qvel, dofs, k_out, i_max, omega_max, resistance, ctrl
         current = min(max(cmd / k_out[j], -limit), limit)
         drive[j] = k_out[j] * current
         ctrl[actuators[j]] = drive[j]
+        before[j] = qpos[qadr[j]]
         power += resistance[j] * current * current
-    return power
+    totals[_T_POWER] = power
 
 
 def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_force, local, cvel, root_com,
                      wheel_of_geom, wheel_bodies, force_sum, normal_sum, point_sum, speed, touching, slipping,
-                     geom_friction, wheel_geoms, mu_static, mu_dynamic, slip_speed, stick_speed):
+                     geom_friction, wheel_geoms, mu_static, mu_dynamic, slip_speed, stick_speed, qpos, qadr, drive,
+                     before, timestep, totals):
     """Accumulate each wheel's contact force (map frame, on the wheel), load-weighted normal and contact point of
     one physics step; measure each wheel's slip speed (its contact points' tangential speed over the ground) and
     switch its friction between the static and dynamic coefficients on it. ``local`` holds the contact-frame
-    forces when the cone is pyramidal (empty: read the elliptic cone's from ``efc_force``). Returns the largest
-    contact force, N, the deepest penetration, m, and the largest friction ratio ``|f_tangential| / (mu f_normal)``
-    of a contact that sticks (slips slower than ``stick_speed``)."""
-    peak = 0.0
-    depth = 0.0
-    ratio = 0.0
+    forces when the cone is pyramidal (empty: read the elliptic cone's from ``efc_force``). Adds the step's winding
+    energy and the drive torques' work ``drive (angle - before)`` to ``totals`` and keeps there the largest contact
+    force, N, the deepest penetration, m, and the largest friction ratio ``|f_tangential| / (mu f_normal)`` of a
+    contact that sticks (slips slower than ``stick_speed``)."""
+    totals[_T_ENERGY] += totals[_T_POWER] * timestep
+    work = 0.0
+    for j in range(6):
+        work += drive[j] * (qpos[qadr[j]] - before[j])
+    totals[_T_WORK] += work
+    peak = totals[_T_FORCE]
+    depth = totals[_T_DEPTH]
+    ratio = totals[_T_RATIO]
     for j in range(6):
         speed[j] = 0.0
         touching[j] = False
@@ -134,7 +152,84 @@ def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_fo
         elif speed[j] < stick_speed:
             slipping[j] = False
         geom_friction[wheel_geoms[j], 0] = mu_dynamic if slipping[j] else mu_static
-    return peak, depth, ratio
+    totals[_T_FORCE] = peak
+    totals[_T_DEPTH] = depth
+    totals[_T_RATIO] = ratio
+
+
+def _observe_kernel(xpos, xmat, cvel, root_com, qvel, qpos, qfrc_actuator, qfrc_damper, nefc, efc_type, efc_id,
+                    efc_force, wheel_bodies, wheel_dofs, wheel_qpos, chassis, radius, samples, force_sum, normal_sum,
+                    point_sum, touching, slip_speed, stick_speed, start_angle, start_wheel, heading, x_min, x_max,
+                    y_min, y_max, normal_out, traction_out, lateral_out, points_out, omega_out, angle_out, slip_out,
+                    states_out, tau_out):
+    """A control period's outputs of one trial from its state (kinematics and velocities computed) and the contacts
+    accumulated over ``samples`` physics steps, which it clears: per wheel, the mean contact force split along the
+    load-weighted contact normal (projected into the wheel plane), the tangent in that plane and the axle; the
+    force-weighted contact point; speed, angle, kinematic slip, contact state and output torque. Returns the right
+    middle wheel centre's advance along the heading since the start, m, its speed along it, m/s, the body's tilt
+    from the vertical, rad, and whether every wheel is over the terrain map."""
+    inside = True
+    advance = 0.0
+    speed = 0.0
+    for j in range(6):
+        b = wheel_bodies[j]
+        ax, ay, az = xmat[b, 1], xmat[b, 4], xmat[b, 7]              # the wheel's y axis: its axle
+        nx, ny, nz = normal_sum[j, 0], normal_sum[j, 1], normal_sum[j, 2]
+        if nx * nx + ny * ny + nz * nz == 0.0:
+            nx, ny, nz = 0.0, 0.0, 1.0
+        along = nx * ax + ny * ay + nz * az
+        nx, ny, nz = nx - along * ax, ny - along * ay, nz - along * az
+        length = math.sqrt(nx * nx + ny * ny + nz * nz)
+        nx, ny, nz = nx / length, ny / length, nz / length
+        tx, ty, tz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx       # axle x normal: forward
+        fx, fy, fz = force_sum[j, 0] / samples, force_sum[j, 1] / samples, force_sum[j, 2] / samples
+        normal_out[j] = fx * nx + fy * ny + fz * nz
+        traction_out[j] = fx * tx + fy * ty + fz * tz
+        lateral_out[j] = fx * ax + fy * ay + fz * az
+        load = normal_sum[j, 0] * nx + normal_sum[j, 1] * ny + normal_sum[j, 2] * nz
+        cx, cy, cz = xpos[b, 0], xpos[b, 1], xpos[b, 2]
+        for i in range(3):
+            points_out[j, i] = point_sum[j, i] / load if load > 0.0 else 0.0
+            force_sum[j, i] = 0.0
+            normal_sum[j, i] = 0.0
+            point_sum[j, i] = 0.0
+        if not load > 0.0:
+            points_out[j, 0], points_out[j, 1], points_out[j, 2] = cx - radius * nx, cy - radius * ny, cz - radius * nz
+        rx, ry, rz = cx - root_com[0], cy - root_com[1], cz - root_com[2]
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        vx = cvel[b, 3] + wy * rz - wz * ry
+        vy = cvel[b, 4] + wz * rx - wx * rz
+        vz = cvel[b, 5] + wx * ry - wy * rx
+        ground = vx * tx + vy * ty + vz * tz
+        omega = qvel[wheel_dofs[j]]
+        rim = omega * radius
+        big = max(abs(rim), abs(ground))
+        slip = 0.0
+        if big >= SLIP_SPEED_FLOOR_M_S:
+            slip = min(max(abs(rim - ground) / big, 0.0), 1.0)
+        slip_out[j] = slip
+        if not touching[j]:
+            states_out[j] = _LIFTED
+        elif slip_speed[j] <= stick_speed:
+            states_out[j] = _STICK
+        else:
+            states_out[j] = _SLIP_FORWARD if rim > ground else _SLIP_BACKWARD
+        omega_out[j] = omega
+        angle_out[j] = qpos[wheel_qpos[j]] - start_angle[j]
+        tau_out[j] = qfrc_actuator[wheel_dofs[j]] + qfrc_damper[wheel_dofs[j]]
+        if cx - radius < x_min or cx + radius > x_max or cy < y_min or cy > y_max:
+            inside = False
+        if j == 1:
+            advance = ((cx - start_wheel[0]) * heading[0] + (cy - start_wheel[1]) * heading[1]
+                       + (cz - start_wheel[2]) * heading[2])
+            speed = vx * heading[0] + vy * heading[1] + vz * heading[2]
+    for i in range(nefc):
+        if efc_type[i] == _FRICTION_DOF:
+            for j in range(6):
+                if efc_id[i] == wheel_dofs[j]:
+                    tau_out[j] += efc_force[i]
+    tilt = math.acos(min(1.0, max(-1.0, xmat[chassis, 8])))
+    return advance, speed, tilt, inside
 
 
 def _compile():
@@ -142,9 +237,9 @@ def _compile():
     try:
         import numba
     except ImportError:                                        # pragma: no cover - numba is a requirement
-        return {"motor": _motor_kernel, "contacts": _contacts_kernel}
+        return {"motor": _motor_kernel, "contacts": _contacts_kernel, "observe": _observe_kernel}
     jit = numba.njit(cache=True, nogil=True)
-    return {"motor": jit(_motor_kernel), "contacts": jit(_contacts_kernel)}
+    return {"motor": jit(_motor_kernel), "contacts": jit(_contacts_kernel), "observe": jit(_observe_kernel)}
 
 
 _KERNELS = _compile()
@@ -273,6 +368,7 @@ class MujocoPlant:
         self._wheel_of_geom = np.full(rover.model.ngeom, -1, dtype=np.int64)
         self._wheel_of_geom[rover.wheel_geoms] = np.arange(6)
         self._lumped = settings.weight_at == "centre_of_mass"
+        self._elliptic = settings.cone == "elliptic"
         self._weight = np.array([0.0, 0.0, -rover.weight_n])
         self._models, self._datas, self._initial = [], [], []
         for k in range(n):
@@ -289,6 +385,19 @@ class MujocoPlant:
             self._models.append(m)
             self._datas.append(d)
         self._allocate()
+        # What the step kernels read and write for each trial (views that stay valid: MjData's buffers are fixed).
+        self._motor_args, self._contact_args = [], []
+        for k, (m, d) in enumerate(zip(self._models, self._datas)):
+            self._motor_args.append((d.qvel, d.qpos, d.energy, d.ctrl, rover.wheel_dofs, rover.wheel_qpos,
+                                     rover.actuators, self._k_out[k], self._i_max, self._omega_max, self._resistance,
+                                     self._drive[k], self._before[k], self._totals[k]))
+            self._contact_args.append((d.cvel, d.subtree_com[rover.chassis_body], self._wheel_of_geom,
+                                       rover.wheel_bodies, self._force_sum[k], self._normal_sum[k],
+                                       self._point_sum[k], self._slip_speed_m_s[k], self._touching[k],
+                                       self._slipping[k], m.geom_friction, rover.wheel_geoms,
+                                       float(self.mu_static[k]), float(self.mu_dynamic[k]), settings.slip_speed_m_s,
+                                       settings.stick_speed_m_s, d.qpos, rover.wheel_qpos, self._drive[k],
+                                       self._before[k], settings.timestep_s, self._totals[k]))
         # Settle every trial at its start with the initial torques, then keep that state for reset().
         settle = round(settings.settle_s / settings.timestep_s)
         for k in range(n):
@@ -303,9 +412,13 @@ class MujocoPlant:
     # ------------------------------------------------------------------ state
     def _allocate(self) -> None:
         n = self.n_trials
-        for name in ("s", "v", "acc", "energy_j", "t_end", "odometry_distance_m", "max_contact_force_n",
-                     "max_penetration_m", "motor_work_j", "max_energy_rise_j"):
+        for name in ("s", "v", "acc", "t_end", "odometry_distance_m"):
             setattr(self, "_" + name, np.zeros(n))
+        self._totals = np.zeros((n, _T_WIDTH))
+        self._energy_j, self._motor_work_j = self._totals[:, _T_ENERGY], self._totals[:, _T_WORK]
+        self._max_contact_force_n, self._max_penetration_m = self._totals[:, _T_FORCE], self._totals[:, _T_DEPTH]
+        self._ratio_max, self._max_energy_rise_j = self._totals[:, _T_RATIO], self._totals[:, _T_RISE]
+        self._energy0 = self._totals[:, _T_E0]
         for name in ("omega", "wheel_angle", "tau_out", "command", "normal", "traction", "lateral",
                      "slip_speed_m_s", "kinematic_slip"):
             setattr(self, "_" + name, np.zeros((n, 6)))
@@ -320,10 +433,8 @@ class MujocoPlant:
         self._normal_sum = np.zeros((n, 6, 3))
         self._point_sum = np.zeros((n, 6, 3))
         self._touching = np.zeros((n, 6), dtype=bool)
-        self._energy0 = np.zeros(n)
         self._slip_sum = np.zeros(n)
         self._slip_max = np.zeros(n)
-        self._ratio_max = np.zeros(n)
         self._periods = np.zeros(n)
         self._progress_s = np.zeros(n)
         self._progress_t = np.zeros(n)
@@ -332,7 +443,8 @@ class MujocoPlant:
         self._start_body_m = np.zeros((n, 3))
         self._held = np.zeros((n, 6))
         self._com_m = np.zeros((n, 3))
-        self._drive = np.zeros(6)
+        self._drive = np.zeros((n, 6))
+        self._before = np.zeros((n, 6))
 
     def _reset_state(self) -> None:
         n, rover = self.n_trials, self.rover
@@ -343,9 +455,8 @@ class MujocoPlant:
         self._aux_rng = np.random.default_rng([self.seed, 1])
         self.step_count = 0
         self._next_sample = 0.0
-        for arr in (self._acc, self._energy_j, self._odometry_distance_m, self._max_contact_force_n,
-                    self._max_penetration_m, self._motor_work_j, self._max_energy_rise_j, self._command,
-                    self._slip_sum, self._slip_max, self._ratio_max, self._periods, self._progress_t, self._held):
+        for arr in (self._acc, self._totals, self._odometry_distance_m, self._command, self._slip_sum,
+                    self._slip_max, self._periods, self._progress_t, self._held):
             arr[...] = 0.0
         self._slipping[:] = False
         self._done[:] = False
@@ -433,110 +544,53 @@ class MujocoPlant:
     # ------------------------------------------------------------------ dynamics
     def _physics_step(self, k: int, command: np.ndarray) -> None:
         """One physics step of trial k with the motors driven by ``command`` (6,) N m; accumulates the contacts."""
-        m, d, rover = self._models[k], self._datas[k], self.rover
+        m, d = self._models[k], self._datas[k]
         mujoco.mj_step1(m, d)
-        rise = d.energy[0] + d.energy[1] - self._energy0[k] - self._motor_work_j[k]
-        if rise > self._max_energy_rise_j[k]:
-            self._max_energy_rise_j[k] = rise
-        drive = self._drive
-        power = _KERNELS["motor"](command, d.qvel, rover.wheel_dofs, self._k_out[k], self._i_max, self._omega_max,
-                                  self._resistance, d.ctrl, rover.actuators, drive)
+        _KERNELS["motor"](command, *self._motor_args[k])
         if self._lumped:
+            rover = self.rover
             d.qfrc_applied[:] = 0.0
             mujoco.mj_applyFT(m, d, self._weight, _ZERO3, d.site_xpos[rover.com_site], rover.chassis_body,
                               d.qfrc_applied)
-        before = d.qpos[rover.wheel_qpos]
         mujoco.mj_step2(m, d)
-        self._energy_j[k] += power * m.opt.timestep
-        self._motor_work_j[k] += float(drive @ (d.qpos[rover.wheel_qpos] - before))
         self._read_contacts(k, m, d)
 
     def _read_contacts(self, k: int, m, d) -> None:
         """Accumulate the wheels' contacts of trial k's last physics step (or ``mj_forward``) and switch their
         friction."""
-        rover = self.rover
-        con = d.contact
-        if m.opt.cone == _ELLIPTIC or d.ncon == 0:
-            local = _NO_FORCES
-        else:
-            local = np.empty((d.ncon, 3))
+        con, ncon = d.contact, d.ncon
+        local = _NO_FORCES
+        if ncon and not self._elliptic:
+            local = np.empty((ncon, 3))
             out = np.empty(6)
-            for i in range(d.ncon):
+            for i in range(ncon):
                 mujoco.mj_contactForce(m, d, i, out)
                 local[i] = out[:3]
-        peak, depth, ratio = _KERNELS["contacts"](
-            d.ncon, con.geom, con.efc_address, con.frame, con.pos, con.dist, con.friction, d.efc_force, local, d.cvel,
-            d.subtree_com[rover.chassis_body], self._wheel_of_geom, rover.wheel_bodies, self._force_sum[k],
-            self._normal_sum[k], self._point_sum[k], self._slip_speed_m_s[k], self._touching[k], self._slipping[k],
-            m.geom_friction, rover.wheel_geoms, self.mu_static[k], self.mu_dynamic[k], self.settings.slip_speed_m_s,
-            self.settings.stick_speed_m_s)
-        if peak > self._max_contact_force_n[k]:
-            self._max_contact_force_n[k] = peak
-        if depth > self._max_penetration_m[k]:
-            self._max_penetration_m[k] = depth
-        if ratio > self._ratio_max[k] and not self._done[k]:
-            self._ratio_max[k] = ratio
+        _KERNELS["contacts"](ncon, con.geom, con.efc_address, con.frame, con.pos, con.dist, con.friction,
+                             d.efc_force, local, *self._contact_args[k])
 
     def _observe(self, k: int, samples: int) -> float:
         """Store the period's outputs of trial k from its state now and the contacts accumulated over ``samples``
         physics steps; return the body's tilt from the vertical, rad."""
-        m, d, rover = self._models[k], self._datas[k], self.rover
+        m, d, rover, terrain = self._models[k], self._datas[k], self.rover, self.task.terrain
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
-        r = self.task.geometry.wheel_radius_m
-        centers = d.xpos[rover.wheel_bodies]
-        axles = d.xmat[rover.wheel_bodies].reshape(6, 3, 3)[:, :, 1]
-        force = self._force_sum[k] / samples
-        weighted = self._normal_sum[k]
-        load = np.einsum("wi,wi->w", weighted, weighted) ** 0.5
-        up = np.array([0.0, 0.0, 1.0])
-        normal = np.where(load[:, None] > 0, weighted / np.where(load > 0, load, 1.0)[:, None], up)
-        normal = normal - np.einsum("wi,wi->w", normal, axles)[:, None] * axles
-        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-        tangent = np.cross(axles, normal)
-        self._normal[k] = np.einsum("wi,wi->w", force, normal)
-        self._traction[k] = np.einsum("wi,wi->w", force, tangent)
-        self._lateral[k] = np.einsum("wi,wi->w", force, axles)
-        weight_sum = np.einsum("wi,wi->w", weighted, normal)
-        self._contact_points_m[k] = np.where(weight_sum[:, None] > 0,
-                                             self._point_sum[k] / np.where(weight_sum > 0, weight_sum, 1.0)[:, None],
-                                             centers - r * normal)
         self._com_m[k] = d.subtree_com[rover.chassis_body]
-        self._force_sum[k] = 0.0
-        self._normal_sum[k] = 0.0
-        self._point_sum[k] = 0.0
-        # Wheel and body motion.
-        omega = d.qvel[rover.wheel_dofs]
-        cvel = d.cvel[rover.wheel_bodies]
-        center_vel = cvel[:, 3:] + np.cross(cvel[:, :3], centers - d.subtree_com[rover.chassis_body])
-        ground = np.einsum("wi,wi->w", center_vel, tangent)
-        rim = omega * r
-        big = np.maximum(np.abs(rim), np.abs(ground))
-        kin = np.where(big < SLIP_SPEED_FLOOR_M_S, 0.0, np.clip(np.abs(rim - ground) / np.maximum(big, 1e-9), 0, 1))
-        touching = self._touching[k]
-        slip_dir = rim - ground
-        states = np.where(~touching, WheelState.LIFTED,
-                          np.where(self._slip_speed_m_s[k] <= self.settings.stick_speed_m_s, WheelState.STICK,
-                                   np.where(slip_dir > 0, WheelState.SLIP_FORWARD, WheelState.SLIP_BACKWARD)))
-        self._states[k] = states
-        self._omega[k] = omega
-        self._wheel_angle[k] = d.qpos[rover.wheel_qpos] - self._start_angle[k]
-        self._kinematic_slip[k] = kin
-        self._s[k] = self.start_offset_m[k] + float((centers[1] - self._start_wheel_m[k]) @ self._heading)
-        v = float(center_vel[1] @ self._heading)
+        advance, v, tilt, inside = _KERNELS["observe"](
+            d.xpos, d.xmat, d.cvel, self._com_m[k], d.qvel, d.qpos, d.qfrc_actuator, d.qfrc_damper, d.nefc,
+            d.efc_type, d.efc_id, d.efc_force, rover.wheel_bodies, rover.wheel_dofs, rover.wheel_qpos,
+            rover.chassis_body, self.task.geometry.wheel_radius_m, float(samples), self._force_sum[k],
+            self._normal_sum[k], self._point_sum[k], self._touching[k], self._slip_speed_m_s[k],
+            self.settings.stick_speed_m_s, self._start_angle[k], self._start_wheel_m[k], self._heading,
+            terrain.x_min_m, terrain.x_max_m, terrain.y_min_m, terrain.y_max_m, self._normal[k], self._traction[k],
+            self._lateral[k], self._contact_points_m[k], self._omega[k], self._wheel_angle[k],
+            self._kinematic_slip[k], self._states[k], self._tau_out[k])
+        self._s[k] = self.start_offset_m[k] + advance
         self._acc[k] = (v - self._v[k]) / self.dt_s
         self._v[k] = v
-        friction = np.zeros(m.nv)
-        rows = d.efc_type == _FRICTION_DOF
-        np.add.at(friction, d.efc_id[rows], d.efc_force[rows])
-        dofs = rover.wheel_dofs
-        self._tau_out[k] = d.qfrc_actuator[dofs] + d.qfrc_damper[dofs] + friction[dofs]
-        terrain = self.task.terrain
-        inside = ((centers[:, 0] - r >= terrain.x_min_m) & (centers[:, 0] + r <= terrain.x_max_m)
-                  & (centers[:, 1] >= terrain.y_min_m) & (centers[:, 1] <= terrain.y_max_m))
-        self._ok[k] = bool(inside.all())
-        return math.acos(min(1.0, max(-1.0, float(d.xmat[rover.chassis_body][8]))))
+        self._ok[k] = inside
+        return tilt
 
     def advance(self, command_torques_nm) -> None:
         """Apply the commanded wheel torques for one control period and advance every running trial.
