@@ -118,6 +118,7 @@ class MujocoSettings:
     solver_iterations: int = 100
     solver_tolerance: float = 1e-8
     multiccd: bool = False
+    native_ccd: bool = False
     wheel_shape: str = "ellipsoid"
     weight_at: str = "parts"
     hfield_base_m: float = 0.05
@@ -310,6 +311,8 @@ def rover_spec(geometry: RoverGeometry, terrain: Terrain, *, motors=FSRL_MOTORS,
     opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
     if not s.multiccd:
         opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MULTICCD)
+    if not s.native_ccd:
+        opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
     spec.compiler.autolimits = True
     spec.compiler.degree = False                                # every angle here is in radians
     lumped = s.weight_at == "centre_of_mass"

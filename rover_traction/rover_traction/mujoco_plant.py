@@ -50,7 +50,7 @@ _NO_FORCES = np.zeros((0, 3))
 
 
 # Columns of a trial's running totals (MujocoPlant._totals).
-(_T_ENERGY, _T_WORK, _T_FORCE, _T_DEPTH, _T_RATIO, _T_RISE, _T_E0, _T_POWER) = range(8)
+(_T_ENERGY, _T_WORK, _T_FORCE, _T_DEPTH, _T_RATIO, _T_RISE, _T_LOW, _T_POWER) = range(8)
 _T_WIDTH = 8
 
 
@@ -59,11 +59,13 @@ def _motor_kernel(command, qvel, qpos, energy, ctrl, dofs, qadr, actuators, k_ou
     """Before a physics step's second half: the motor model 5-1, the current the command asks (``command / k_out``)
     limited by the rating and by the 8 rpm envelope at each wheel's speed (the torque in the direction of motion
     falls to zero at ``omega_max``); writes the drive torques ``k_out i`` into ``drive`` and the actuators' ``ctrl``,
-    the winding power ``sum R i^2`` (W) and the mechanical energy's rise above its start plus the motors' work so
-    far into ``totals``, and the wheel angles into ``before`` (the frictions act in MuJoCo as joint damping and
-    frictionloss)."""
-    rise = energy[0] + energy[1] - totals[_T_E0] - totals[_T_WORK]
-    totals[_T_RISE] = max(totals[_T_RISE], rise)
+    the winding power ``sum R i^2`` (W) into ``totals``, and the wheel angles into ``before`` (the frictions act in
+    MuJoCo as joint damping and frictionloss). Energy check: the mechanical energy less the motors' work so far,
+    ``E - W``, can only fall (friction, damping and contacts dissipate); ``totals`` keeps its lowest value and the
+    largest rise above it."""
+    balance = energy[0] + energy[1] - totals[_T_WORK]
+    totals[_T_LOW] = min(totals[_T_LOW], balance)
+    totals[_T_RISE] = max(totals[_T_RISE], balance - totals[_T_LOW])
     power = 0.0
     for j in range(6):
         omega = qvel[dofs[j]]
@@ -85,8 +87,11 @@ def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_fo
                      geom_friction, wheel_geoms, mu_static, mu_dynamic, slip_speed, stick_speed, qpos, qadr, drive,
                      before, timestep, totals):
     """Accumulate each wheel's contact force (map frame, on the wheel), load-weighted normal and contact point of
-    one physics step; measure each wheel's slip speed (its contact points' tangential speed over the ground) and
-    switch its friction between the static and dynamic coefficients on it. ``local`` holds the contact-frame
+    one physics step; measure each wheel's slip speed (its contact points' fastest tangential speed over the
+    ground), keep its largest value over the period in ``speed`` and whether the wheel touched in ``touching``, and
+    switch the wheel's friction between the static and dynamic coefficients on it (a wheel off the ground, as in
+    the contacts' flicker while a wheel spins, keeps its coefficient until it touches again). ``local`` holds the
+    contact-frame
     forces when the cone is pyramidal (empty: read the elliptic cone's from ``efc_force``). Adds the step's winding
     energy and the drive torques' work ``drive (angle - before)`` to ``totals`` and keeps there the largest contact
     force, N, the deepest penetration, m, and the largest friction ratio ``|f_tangential| / (mu f_normal)`` of a
@@ -99,9 +104,8 @@ def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_fo
     peak = totals[_T_FORCE]
     depth = totals[_T_DEPTH]
     ratio = totals[_T_RATIO]
-    for j in range(6):
-        speed[j] = 0.0
-        touching[j] = False
+    step_speed = np.zeros(6)
+    step_touch = np.zeros(6, dtype=np.bool_)
     for c in range(ncon):
         second = wheel_of_geom[geom[c, 1]]
         w = second if second >= 0 else wheel_of_geom[geom[c, 0]]
@@ -139,18 +143,19 @@ def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_fo
         vn = vx * n0 + vy * n1 + vz * n2
         tx, ty, tz = vx - vn * n0, vy - vn * n1, vz - vn * n2
         slide = math.sqrt(tx * tx + ty * ty + tz * tz)
-        speed[w] = max(speed[w], slide)
         if f0 > 0.0:
-            touching[w] = True
+            step_speed[w] = max(step_speed[w], slide)
+            step_touch[w] = True
             if slide < stick_speed:
                 ratio = max(ratio, math.sqrt(f1 * f1 + f2 * f2) / (friction[c, 0] * f0))
     for j in range(6):
-        if not touching[j]:
-            slipping[j] = False
-        elif speed[j] > slip_speed:
-            slipping[j] = True
-        elif speed[j] < stick_speed:
-            slipping[j] = False
+        if step_touch[j]:
+            touching[j] = True
+            speed[j] = max(speed[j], step_speed[j])
+            if step_speed[j] > slip_speed:
+                slipping[j] = True
+            elif step_speed[j] < stick_speed:
+                slipping[j] = False
         geom_friction[wheel_geoms[j], 0] = mu_dynamic if slipping[j] else mu_static
     totals[_T_FORCE] = peak
     totals[_T_DEPTH] = depth
@@ -159,11 +164,11 @@ def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_fo
 
 def _observe_kernel(xpos, xmat, cvel, root_com, qvel, qpos, qfrc_actuator, qfrc_damper, nefc, efc_type, efc_id,
                     efc_force, wheel_bodies, wheel_dofs, wheel_qpos, chassis, radius, samples, force_sum, normal_sum,
-                    point_sum, touching, slip_speed, stick_speed, start_angle, start_wheel, heading, x_min, x_max,
-                    y_min, y_max, normal_out, traction_out, lateral_out, points_out, omega_out, angle_out, slip_out,
+                    point_sum, touching, speed_acc, slip_speed_out, stick_speed, start_angle, start_wheel, heading,
+                    x_min, x_max, y_min, y_max, normal_out, traction_out, lateral_out, points_out, omega_out, angle_out, slip_out,
                     states_out, tau_out):
     """A control period's outputs of one trial from its state (kinematics and velocities computed) and the contacts
-    accumulated over ``samples`` physics steps, which it clears: per wheel, the mean contact force split along the
+    accumulated over ``samples`` physics steps (which it clears, with ``touching`` and ``speed_acc``): per wheel, the mean contact force split along the
     load-weighted contact normal (projected into the wheel plane), the tangent in that plane and the axle; the
     force-weighted contact point; speed, angle, kinematic slip, contact state and output torque. Returns the right
     middle wheel centre's advance along the heading since the start, m, its speed along it, m/s, the body's tilt
@@ -210,13 +215,16 @@ def _observe_kernel(xpos, xmat, cvel, root_com, qvel, qpos, qfrc_actuator, qfrc_
         slip_out[j] = slip
         if not touching[j]:
             states_out[j] = _LIFTED
-        elif slip_speed[j] <= stick_speed:
+        elif speed_acc[j] <= stick_speed:
             states_out[j] = _STICK
         else:
             states_out[j] = _SLIP_FORWARD if rim > ground else _SLIP_BACKWARD
         omega_out[j] = omega
         angle_out[j] = qpos[wheel_qpos[j]] - start_angle[j]
         tau_out[j] = qfrc_actuator[wheel_dofs[j]] + qfrc_damper[wheel_dofs[j]]
+        slip_speed_out[j] = speed_acc[j]
+        touching[j] = False
+        speed_acc[j] = 0.0
         if cx - radius < x_min or cx + radius > x_max or cy < y_min or cy > y_max:
             inside = False
         if j == 1:
@@ -305,10 +313,12 @@ class MujocoPlant:
                     "mean (n, 6), N.")
     contact_points_m = _Copy("Force-weighted contact point of each wheel over the period, map frame (n, 6, 3), m "
                              "(the wheel centre less a radius along the normal for a lifted wheel).")
-    slip_speed_m_s = _Copy("Tangential speed of each wheel's contact point over the ground at the last physics step "
-                           "(n, 6), m/s (0 off the ground).")
+    slip_speed_m_s = _Copy("Largest tangential speed of each wheel's contact points over the ground in the last "
+                           "period (n, 6), m/s (0 off the ground).")
     kinematic_slip = _Copy("Kinematic wheel slip at the end of the last period (n, 6).")
-    states = _Copy(":class:`~rover_model.planar.WheelState` at the last physics step (n, 6).")
+    states = _Copy(":class:`~rover_model.planar.WheelState` over the last period (n, 6): LIFTED without contact in "
+                   "it, STICK if its contacts slipped slower than ``stick_speed_m_s``, else the direction of the "
+                   "slip.")
     slipping = _Copy("Wheels whose friction is the dynamic coefficient (n, 6).")
     done = _Copy("Trials that have ended (n,).")
     outcome = _Copy(":class:`~rover_traction.simulation.Outcome` of each trial (TIMEOUT while running) (n,).")
@@ -316,8 +326,9 @@ class MujocoPlant:
     max_contact_force_n = _Copy("Largest force of one contact so far (n,), N.")
     max_penetration_m = _Copy("Deepest wheel-ground penetration so far (n,), m.")
     motor_work_j = _Copy("Work of the motors' drive torques on the wheels so far (n,), J.")
-    max_energy_rise_j = _Copy("Largest rise of the mechanical energy (kinetic and gravitational) above its value at "
-                              "time 0 plus the motors' work up to then (n,), J; positive only if energy was created.")
+    max_energy_rise_j = _Copy("Largest rise of the mechanical energy (kinetic and gravitational) less the motors' "
+                              "work since time 0 above its lowest earlier value (n,), J: energy gained over an "
+                              "interval beyond the motors' work in it (0 when nothing creates energy).")
 
     def __init__(self, task: Task, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
                  sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
@@ -393,7 +404,7 @@ class MujocoPlant:
                                      self._drive[k], self._before[k], self._totals[k]))
             self._contact_args.append((d.cvel, d.subtree_com[rover.chassis_body], self._wheel_of_geom,
                                        rover.wheel_bodies, self._force_sum[k], self._normal_sum[k],
-                                       self._point_sum[k], self._slip_speed_m_s[k], self._touching[k],
+                                       self._point_sum[k], self._speed_acc[k], self._touching[k],
                                        self._slipping[k], m.geom_friction, rover.wheel_geoms,
                                        float(self.mu_static[k]), float(self.mu_dynamic[k]), settings.slip_speed_m_s,
                                        settings.stick_speed_m_s, d.qpos, rover.wheel_qpos, self._drive[k],
@@ -418,7 +429,7 @@ class MujocoPlant:
         self._energy_j, self._motor_work_j = self._totals[:, _T_ENERGY], self._totals[:, _T_WORK]
         self._max_contact_force_n, self._max_penetration_m = self._totals[:, _T_FORCE], self._totals[:, _T_DEPTH]
         self._ratio_max, self._max_energy_rise_j = self._totals[:, _T_RATIO], self._totals[:, _T_RISE]
-        self._energy0 = self._totals[:, _T_E0]
+        self._lowest_balance = self._totals[:, _T_LOW]
         for name in ("omega", "wheel_angle", "tau_out", "command", "normal", "traction", "lateral",
                      "slip_speed_m_s", "kinematic_slip"):
             setattr(self, "_" + name, np.zeros((n, 6)))
@@ -433,6 +444,7 @@ class MujocoPlant:
         self._normal_sum = np.zeros((n, 6, 3))
         self._point_sum = np.zeros((n, 6, 3))
         self._touching = np.zeros((n, 6), dtype=bool)
+        self._speed_acc = np.zeros((n, 6))
         self._slip_sum = np.zeros(n)
         self._slip_max = np.zeros(n)
         self._periods = np.zeros(n)
@@ -471,9 +483,9 @@ class MujocoPlant:
             self._start_wheel_m[k] = d.xpos[rover.wheel_bodies[1]]
             self._start_angle[k] = d.qpos[rover.wheel_qpos]
             self._start_body_m[k] = d.qpos[0:3]
-            self._energy0[k] = d.energy.sum()
-            for arr in (self._force_sum, self._normal_sum, self._point_sum):
-                arr[k] = 0.0
+            self._lowest_balance[k] = d.energy[0] + d.energy[1]
+            for arr in (self._force_sum, self._normal_sum, self._point_sum, self._touching, self._speed_acc):
+                arr[k] = 0
             self._read_contacts(k, m, d)
             self._observe(k, 1)
         self._progress_s[:] = self._s
@@ -581,7 +593,7 @@ class MujocoPlant:
             d.xpos, d.xmat, d.cvel, self._com_m[k], d.qvel, d.qpos, d.qfrc_actuator, d.qfrc_damper, d.nefc,
             d.efc_type, d.efc_id, d.efc_force, rover.wheel_bodies, rover.wheel_dofs, rover.wheel_qpos,
             rover.chassis_body, self.task.geometry.wheel_radius_m, float(samples), self._force_sum[k],
-            self._normal_sum[k], self._point_sum[k], self._touching[k], self._slip_speed_m_s[k],
+            self._normal_sum[k], self._point_sum[k], self._touching[k], self._speed_acc[k], self._slip_speed_m_s[k],
             self.settings.stick_speed_m_s, self._start_angle[k], self._start_wheel_m[k], self._heading,
             terrain.x_min_m, terrain.x_max_m, terrain.y_min_m, terrain.y_max_m, self._normal[k], self._traction[k],
             self._lateral[k], self._contact_points_m[k], self._omega[k], self._wheel_angle[k],
