@@ -3,6 +3,7 @@ slopes, no explosion on the courses, the friction law, determinism, and the inte
 
 from __future__ import annotations
 
+import importlib.util
 import math
 
 import numpy as np
@@ -236,3 +237,39 @@ def test_bad_arguments_are_refused():
         plant.advance(np.zeros((3, 6)))
     with pytest.raises(RoverModelError, match="finite"):
         plant.advance(np.full(6, np.nan))
+
+
+def test_side_slope_beyond_the_tip_over_angle_tips():
+    """Parked across a slope steeper than its tip-over angle (centre of mass 0.19 m up, half track 0.145 m: about
+    37 degrees), with friction enough not to slide, the rover rolls over: TIPPED, and its stability margin,
+    about 1 on flat ground, is negative on the way."""
+    g = preset("fsrl")
+    flat = _at_rest(make_task("flat"), seconds=0.1)
+    assert_allclose(flat.stability_margin, 1.0, atol=0.01)
+    terrain = terrain_mod.slope(math.radians(45.0), azimuth_rad=math.pi / 2, length_m=1.5, width_m=1.5)
+    task = Task(name="side45", terrain=terrain, geometry=g, start_x_m=0.7, start_y_m=0.6, heading_rad=0.0,
+                goal_distance_m=0.5, time_limit_s=10.0, mu_static=1.5, mu_dynamic=1.4)
+    plant = MujocoPlant(task, randomisation=QUIET, hold_start=False, settings=MujocoSettings(settle_s=0.0))
+    margins = []
+    while not plant.finished:
+        plant.advance(np.zeros(6))
+        margins.append(plant.stability_margin[0])
+    assert plant.outcome[0] == Outcome.TIPPED and plant.time_s < 3.0
+    assert min(margins) < 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.bench
+def test_bench_mujoco_reports_both_plants(repo_root):
+    """bench_mujoco's runner in miniature (two slope18 trials in this process: about 10 s)."""
+    spec = importlib.util.spec_from_file_location("bench_mujoco", repo_root / "bench" / "bench_mujoco.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    lines = []
+    figures = bench.run(trial_s=0.5, trials=2, jobs=1, out=lines.append)
+    for name in ("fuzzy", "pi"):
+        assert figures[f"loop_mujoco_{name}_s"] > 0 and figures[f"loop_quasi_static_{name}_s"] > 0
+        assert figures[f"loop_ratio_{name}"] == pytest.approx(
+            figures[f"loop_mujoco_{name}_s"] / figures[f"loop_quasi_static_{name}_s"])
+    assert figures["batch_mujoco_reached"] == figures["batch_quasi_static_reached"] == 0      # slope18, mu 0.33
+    assert any("mujoco / quasi_static" in line for line in lines)
