@@ -9,11 +9,11 @@ randomisation (the same draws from the same seed, so both plants run the same tr
 quasi-static model cannot give: each wheel's contact force (normal, traction, lateral) averaged over the period,
 the peak contact force, the deepest penetration and the mechanical energy against the motors' work.
 
-Each physics step: MuJoCo's first half-step (positions, velocities, contacts), then the motor model 5-1 in Python
-(the current limited by the 8 rpm envelope at the wheel's present speed, which MuJoCo's actuators cannot express),
-then the second half-step; after it the contact forces are read, and each wheel's friction coefficient is switched
+Each physics step: MuJoCo's first half-step (positions, velocities, contacts), then the motor model 5-1 (the
+current limited by the 8 rpm envelope at the wheel's present speed, which MuJoCo's actuators cannot express), then
+the second half-step; after it the contact forces are read, and each wheel's friction coefficient is switched
 between static and dynamic on its contact's slip speed (MuJoCo has one coefficient per contact; the switch takes
-effect at the next step).
+effect at the next step). The work between MuJoCo's calls is compiled by numba (about 10 us of a 100 us step).
 
 Determinism: a trial is stepped by ``mj_step1``/``mj_step2`` on its own data, so the same seed gives the same
 trial bit for bit on one machine. ``mujoco.rollout`` is not used: it rolls out open-loop controls, while the speed
@@ -37,7 +37,8 @@ from rover_model.planar import WheelState
 from rover_model.stability import ROCKER_BOGIE_CYCLIC_ORDER, _nominal_stability, thesis_angle_margin
 from rover_traction.mujoco_model import MujocoSettings, build_model, initial_qpos
 from rover_traction.simulation import (SLIP_SPEED_FLOOR_M_S, Outcome, Randomisation, Readings, SensorParams,
-                                       TrialResults, _holding_torques)
+                                       TrialResults, _holding_torques, check_run, draw_trials, noise_generators,
+                                       tachometer_sample)
 from rover_traction.tasks import Task
 
 __all__ = ["MujocoPlant"]
@@ -165,11 +166,11 @@ def _contacts_kernel(ncon, geom, efc_address, frame, pos, dist, friction, efc_fo
 def _observe_kernel(xpos, xmat, cvel, root_com, qvel, qpos, qfrc_actuator, qfrc_damper, nefc, efc_type, efc_id,
                     efc_force, wheel_bodies, wheel_dofs, wheel_qpos, chassis, radius, samples, force_sum, normal_sum,
                     point_sum, touching, speed_acc, slip_speed_out, stick_speed, start_angle, start_wheel, heading,
-                    x_min, x_max, y_min, y_max, normal_out, traction_out, lateral_out, points_out, omega_out, angle_out, slip_out,
-                    states_out, tau_out):
+                    x_min, x_max, y_min, y_max, normal_out, traction_out, lateral_out, points_out, omega_out, angle_out,
+                    slip_out, states_out, tau_out):
     """A control period's outputs of one trial from its state (kinematics and velocities computed) and the contacts
-    accumulated over ``samples`` physics steps (which it clears, with ``touching`` and ``speed_acc``): per wheel, the mean contact force split along the
-    load-weighted contact normal (projected into the wheel plane), the tangent in that plane and the axle; the
+    accumulated over ``samples`` physics steps (which it clears, with ``touching`` and ``speed_acc``): per wheel, the
+    mean contact force split along the load-weighted contact normal (projected into the wheel plane), the tangent in that plane and the axle; the
     force-weighted contact point; speed, angle, kinematic slip, contact state and output torque. Returns the right
     middle wheel centre's advance along the heading since the start, m, its speed along it, m/s, the body's tilt
     from the vertical, rad, and whether every wheel is over the terrain map."""
@@ -278,7 +279,8 @@ class MujocoPlant:
     n_trials : int
         Trials (each with its own randomisation, model copy and data).
     seed : int
-        Seed of the randomisation and the sensor noise (the draws of ``RoverSimulator``, in its order).
+        Seed of the randomisation and the sensor noise (:func:`~rover_traction.simulation.draw_trials`, as
+        ``RoverSimulator``).
     control_rate_hz : float
         Control rate, Hz; the period must be a whole number of ``settings.timestep_s``.
     sensors : SensorParams
@@ -333,12 +335,7 @@ class MujocoPlant:
     def __init__(self, task: Task, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
                  sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
                  hold_start: bool = True, settings: MujocoSettings = MujocoSettings()) -> None:
-        if isinstance(n_trials, bool) or int(n_trials) != n_trials or int(n_trials) < 1:
-            raise RoverModelError(f"n_trials must be a whole number >= 1; got {n_trials!r}")
-        if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
-            raise RoverModelError(f"control_rate_hz must be > 0 Hz; got {control_rate_hz!r}")
-        if not (math.isfinite(sensors.tach_rate_hz) and sensors.tach_rate_hz > 0):
-            raise RoverModelError(f"SensorParams.tach_rate_hz must be > 0 Hz; got {sensors.tach_rate_hz!r}")
+        check_run(n_trials, control_rate_hz, sensors)
         if not isinstance(settings, MujocoSettings):
             raise RoverModelError("settings must be a MujocoSettings")
         self.dt_s = 1.0 / float(control_rate_hz)
@@ -351,21 +348,12 @@ class MujocoPlant:
         self.seed = int(seed)
         self.sensors, self.randomisation = sensors, randomisation
         self.substeps = int(substeps)
-        # The randomisation: RoverSimulator's draws, in its order.
-        rng = np.random.default_rng(seed)
-        mu_scale = np.clip(1.0 + randomisation.mu_rel_sd * rng.standard_normal(n), 0.2, None)
-        self.mu_static = task.mu_static * mu_scale
-        self.mu_dynamic = task.mu_dynamic * mu_scale
-        self.start_offset_m = randomisation.start_sd_m * rng.standard_normal(n)
-        motor_scale = np.clip(1.0 + randomisation.motor_rel_sd * rng.standard_normal((n, 6)), 0.2, None)
-        motors = task.motors
-        self._k_out = np.array([x.output_torque_constant_nm_per_a for x in motors]) * motor_scale
-        self._tau_c = np.array([x.coulomb_friction_nm for x in motors]) * motor_scale
-        self._visc = np.array([x.viscous_friction_nm_s_per_rad for x in motors]) * motor_scale
-        self._i_max = np.array([x.max_current_a for x in motors])
-        self._omega_max = np.array([x.max_output_speed_rad_s for x in motors])
-        self._resistance = np.array([x.resistance_ohm for x in motors])
-        self.rover = rover = build_model(task.geometry, task.terrain, motors=motors, mu=task.mu_static,
+        draws = draw_trials(task, randomisation, n, seed)
+        self.mu_static, self.mu_dynamic, self.start_offset_m = draws.mu_static, draws.mu_dynamic, draws.start_offset_m
+        self._k_out, self._tau_c, self._visc = draws.k_out_nm_per_a, draws.coulomb_nm, draws.viscous_nm_s_per_rad
+        self._i_max, self._omega_max = draws.max_current_a, draws.max_speed_rad_s
+        self._resistance = draws.resistance_ohm
+        self.rover = rover = build_model(task.geometry, task.terrain, motors=task.motors, mu=task.mu_static,
                                          gravity_m_s2=task.gravity_m_s2, settings=settings)
         self.initial_torques_nm = np.broadcast_to(
             _holding_torques(task) if hold_start else np.zeros(6), (n, 6)).copy()
@@ -460,11 +448,7 @@ class MujocoPlant:
 
     def _reset_state(self) -> None:
         n, rover = self.n_trials, self.rover
-        self._rng = np.random.default_rng(self.seed)
-        self._rng.standard_normal(n)                          # the randomisation draws, as at construction
-        self._rng.standard_normal(n)
-        self._rng.standard_normal((n, 6))
-        self._aux_rng = np.random.default_rng([self.seed, 1])
+        self._rng, self._aux_rng = noise_generators(n, self.seed)
         self.step_count = 0
         self._next_sample = 0.0
         for arr in (self._acc, self._totals, self._odometry_distance_m, self._command, self._slip_sum,
@@ -520,16 +504,9 @@ class MujocoPlant:
     def sample_tachometers(self) -> np.ndarray:
         """The tachometer readings the controller sees now (n, 6), rad/s: sampled at the tachometer rate (noise,
         quantisation), held in between.  Call once per control period, before :meth:`advance`."""
-        sensors = self.sensors
         if self.time_s + 1e-12 >= self._next_sample:
-            meas = self._omega.copy()
-            if self.randomisation.sensor_noise and sensors.tach_noise_sd_rad_s > 0:
-                meas = meas + float(sensors.tach_noise_sd_rad_s) * self._rng.standard_normal(meas.shape)
-            step = float(sensors.tach_resolution_rad_s)
-            if step > 0:
-                meas = np.round(meas / step) * step
-            self._held[:] = meas
-            self._next_sample += 1.0 / sensors.tach_rate_hz
+            self._held[:] = tachometer_sample(self._omega, self._rng, self.sensors, self.randomisation)
+            self._next_sample += 1.0 / self.sensors.tach_rate_hz
         return self._held.copy()
 
     def readings(self) -> Readings:

@@ -62,7 +62,8 @@ from rover_traction.controller import WheelMeasurements
 from rover_traction.tasks import TASK_NAMES, Task, make_task
 
 __all__ = ["Outcome", "Task", "SensorParams", "Randomisation", "TrialResults", "Trace", "SimulationResult",
-           "Readings", "RoverSimulator", "TASK_NAMES", "make_task", "simulate", "wheel_inertia_kgm2"]
+           "Readings", "RoverSimulator", "TASK_NAMES", "make_task", "simulate", "wheel_inertia_kgm2", "TrialDraws",
+           "draw_trials", "noise_generators", "tachometer_sample", "check_run"]
 
 #: Rotor inertia of the Portescap 23 mm motor assumed here, kg m^2 (not given in the thesis).
 ROTOR_INERTIA_KGM2 = 1.5e-7
@@ -618,6 +619,86 @@ def _compiled_advance():
     return _kernel_state["kernel"]
 
 
+# ---------------------------------------------------------------------------------------------------- trials
+@dataclass(frozen=True)
+class TrialDraws:
+    """The per-trial randomisation of a run around a task's nominal values (:class:`Randomisation`), with the
+    motors' fixed constants; every plant draws it with :func:`draw_trials`, so one seed gives every plant the
+    same trials.
+
+    Attributes
+    ----------
+    mu_static, mu_dynamic, start_offset_m : ndarray (n,)
+        Friction (both scaled by one factor) and the start's offset along the heading, m.
+    k_out_nm_per_a, coulomb_nm, viscous_nm_s_per_rad : ndarray (n, 6)
+        Each motor's output torque constant ``r k``, Coulomb and viscous friction, scaled by one factor per wheel.
+    max_current_a, max_speed_rad_s, resistance_ohm : ndarray (6,)
+        Current limit, rated output speed and winding resistance (not randomised).
+    """
+
+    mu_static: np.ndarray
+    mu_dynamic: np.ndarray
+    start_offset_m: np.ndarray
+    k_out_nm_per_a: np.ndarray
+    coulomb_nm: np.ndarray
+    viscous_nm_s_per_rad: np.ndarray
+    max_current_a: np.ndarray
+    max_speed_rad_s: np.ndarray
+    resistance_ohm: np.ndarray
+
+
+def _standard_draws(n_trials: int, seed: int):
+    """The generator of a run and its standard normal draws for friction (n,), start (n,) and motors (n, 6)."""
+    rng = np.random.default_rng(seed)
+    return rng, rng.standard_normal(n_trials), rng.standard_normal(n_trials), rng.standard_normal((n_trials, 6))
+
+
+def draw_trials(task: Task, randomisation: Randomisation, n_trials: int, seed: int) -> TrialDraws:
+    """The trials of a run: friction, start and motor draws from ``default_rng(seed)``, in that order."""
+    _, mu_draw, start_draw, motor_draw = _standard_draws(int(n_trials), seed)
+    mu_scale = np.clip(1.0 + randomisation.mu_rel_sd * mu_draw, 0.2, None)
+    start = randomisation.start_sd_m * start_draw
+    motor_scale = np.clip(1.0 + randomisation.motor_rel_sd * motor_draw, 0.2, None)
+    m = task.motors
+    return TrialDraws(
+        mu_static=task.mu_static * mu_scale, mu_dynamic=task.mu_dynamic * mu_scale, start_offset_m=start,
+        k_out_nm_per_a=np.array([x.output_torque_constant_nm_per_a for x in m]) * motor_scale,
+        coulomb_nm=np.array([x.coulomb_friction_nm for x in m]) * motor_scale,
+        viscous_nm_s_per_rad=np.array([x.viscous_friction_nm_s_per_rad for x in m]) * motor_scale,
+        max_current_a=np.array([x.max_current_a for x in m]),
+        max_speed_rad_s=np.array([x.max_output_speed_rad_s for x in m]),
+        resistance_ohm=np.array([x.resistance_ohm for x in m]))
+
+
+def noise_generators(n_trials: int, seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The sensor noise of a run: the tachometers' generator (``default_rng(seed)`` past the draws of
+    :func:`draw_trials`) and the potentiometers' and accelerometer's (``default_rng([seed, 1])``)."""
+    return _standard_draws(int(n_trials), seed)[0], np.random.default_rng([int(seed), 1])
+
+
+def tachometer_sample(omega_rad_s: np.ndarray, rng: np.random.Generator, sensors: SensorParams,
+                      randomisation: Randomisation) -> np.ndarray:
+    """Tachometer readings (n, 6) of true wheel speeds, rad/s: noise (when ``randomisation.sensor_noise``) and
+    quantisation (``np.round``, half to even)."""
+    meas = np.array(omega_rad_s, dtype=float)
+    sd, step = float(sensors.tach_noise_sd_rad_s), float(sensors.tach_resolution_rad_s)
+    if randomisation.sensor_noise and sd > 0:
+        meas = meas + sd * rng.standard_normal(meas.shape)
+    if step > 0:
+        meas = np.round(meas / step) * step
+    return meas
+
+
+def check_run(n_trials, control_rate_hz, sensors: SensorParams) -> None:
+    """Raise RoverModelError unless a plant's trial count, control rate and tachometer rate are valid."""
+    if isinstance(n_trials, bool) or int(n_trials) != n_trials or int(n_trials) < 1:
+        raise RoverModelError(f"n_trials must be a whole number >= 1; got {n_trials!r}")
+    if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
+        raise RoverModelError(f"control_rate_hz must be > 0 Hz; got {control_rate_hz!r}")
+    if not (math.isfinite(sensors.tach_rate_hz) and sensors.tach_rate_hz > 0):
+        raise RoverModelError(f"SensorParams.tach_rate_hz must be > 0 Hz; got {sensors.tach_rate_hz!r}")
+
+
 # ---------------------------------------------------------------------------------------------------- simulator
 @dataclass(frozen=True)
 class Readings:
@@ -749,14 +830,9 @@ class RoverSimulator:
     def __init__(self, task: Task, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
                  sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
                  path_step_m: float = 0.002, hold_start: bool = True) -> None:
-        if isinstance(n_trials, bool) or int(n_trials) != n_trials or int(n_trials) < 1:
-            raise RoverModelError(f"n_trials must be a whole number >= 1; got {n_trials!r}")
-        if not (math.isfinite(control_rate_hz) and control_rate_hz > 0):
-            raise RoverModelError(f"control_rate_hz must be > 0 Hz; got {control_rate_hz!r}")
+        check_run(n_trials, control_rate_hz, sensors)
         if not (math.isfinite(path_step_m) and 0 < path_step_m <= 0.05):
             raise RoverModelError(f"path_step_m must be in (0, 0.05] m; got {path_step_m!r}")
-        if not (math.isfinite(sensors.tach_rate_hz) and sensors.tach_rate_hz > 0):
-            raise RoverModelError(f"SensorParams.tach_rate_hz must be > 0 Hz; got {sensors.tach_rate_hz!r}")
         self.task = task
         self.n_trials = int(n_trials)
         self.seed = int(seed)
@@ -764,21 +840,12 @@ class RoverSimulator:
         self.sensors = sensors
         self.randomisation = randomisation
         n = self.n_trials
-        rng = np.random.default_rng(seed)
-        self._rng = rng
-        self._aux_rng = np.random.default_rng([int(seed), 1])     # potentiometers and accelerometer
-        mu_scale = np.clip(1.0 + randomisation.mu_rel_sd * rng.standard_normal(n), 0.2, None)
-        self.mu_static = task.mu_static * mu_scale
-        self.mu_dynamic = task.mu_dynamic * mu_scale
-        self.start_offset_m = randomisation.start_sd_m * rng.standard_normal(n)
-        motor_scale = np.clip(1.0 + randomisation.motor_rel_sd * rng.standard_normal((n, 6)), 0.2, None)
+        draws = draw_trials(task, randomisation, n, seed)
+        self.mu_static, self.mu_dynamic, self.start_offset_m = draws.mu_static, draws.mu_dynamic, draws.start_offset_m
+        self._k_out, self._tau_c, self._visc = draws.k_out_nm_per_a, draws.coulomb_nm, draws.viscous_nm_s_per_rad
+        self._i_max, self._omega_max = draws.max_current_a, draws.max_speed_rad_s
+        self._resistance = draws.resistance_ohm
         m = task.motors
-        self._k_out = np.array([x.output_torque_constant_nm_per_a for x in m]) * motor_scale
-        self._tau_c = np.array([x.coulomb_friction_nm for x in m]) * motor_scale
-        self._visc = np.array([x.viscous_friction_nm_s_per_rad for x in m]) * motor_scale
-        self._i_max = np.array([x.max_current_a for x in m])
-        self._omega_max = np.array([x.max_output_speed_rad_s for x in m])
-        self._resistance = np.array([x.resistance_ohm for x in m])
         self._inertia = wheel_inertia_kgm2(task.geometry, m)
         s0 = self.start_offset_m
         s_lo = min(-task.slide_back_m - 0.02, float(s0.min()) - 0.02)
@@ -801,11 +868,7 @@ class RoverSimulator:
     # ------------------------------------------------------------------ state
     def _reset_state(self) -> None:
         n = self.n_trials
-        self._rng = np.random.default_rng(self.seed)
-        self._rng.standard_normal(n)                          # the randomisation draws, as at construction
-        self._rng.standard_normal(n)
-        self._rng.standard_normal((n, 6))
-        self._aux_rng = np.random.default_rng([self.seed, 1])
+        self._rng, self._aux_rng = noise_generators(n, self.seed)
         self.step_count = 0
         f, st = self._f, self._i
         f[:] = 0.0
@@ -843,12 +906,8 @@ class RoverSimulator:
                 noise = self._rng.standard_normal((self.n_trials, 6)) if noisy else _NO_NOISE
                 _kernel_state["sample"](self._f, noise, sd, step if step > 0 else 0.0)
             else:
-                meas = self._f[:, _F_OMEGA:_F_OMEGA + 6].copy()
-                if noisy:
-                    meas = meas + sd * self._rng.standard_normal(meas.shape)
-                if step > 0:
-                    meas = np.round(meas / step) * step
-                self._f[:, _F_HELD:_F_HELD + 6] = meas
+                self._f[:, _F_HELD:_F_HELD + 6] = tachometer_sample(self._f[:, _F_OMEGA:_F_OMEGA + 6], self._rng,
+                                                                    sensors, self.randomisation)
             self._next_sample += 1.0 / sensors.tach_rate_hz
         return self._f[:, _F_HELD:_F_HELD + 6].copy()
 
