@@ -28,8 +28,9 @@ inertia reflected through the gear head (``ROTOR_INERTIA_KGM2 r^2``, about 0.038
 speed) has no MuJoCo actuator form: the plant applies it every physics step.
 
 Contacts: only the wheels touch the ground (as in the kinematics), ellipsoids (or cylinders) against the terrain
-as an ``hfield`` whose grid points are the terrain's: MuJoCo splits each cell along the same anti-diagonal as
-:class:`~rover_model.terrain.Terrain`, so the two surfaces are the same facets. Friction: MuJoCo has one
+as an ``hfield`` whose grid points are the terrain's, turned a quarter turn so that MuJoCo's split of each cell
+falls on the anti-diagonal of :class:`~rover_model.terrain.Terrain`: the two surfaces are the same facets. The
+wheels' contact parameters (friction, ``solref``) govern their contacts (higher ``priority``). Friction: MuJoCo has one
 coefficient per contact (a soft elliptic cone, ``condim`` 3: no rolling or torsional friction) and no distinct
 static and dynamic coefficients; the plant emulates them by switching each wheel's coefficient on its slip speed.
 Soft contacts let a wheel held by static friction creep at a small speed (``impratio`` and ``noslip_iterations``
@@ -46,7 +47,7 @@ import numpy as np
 
 from rover_model.errors import RoverModelError
 from rover_model.geometry import RoverGeometry
-from rover_model.kinematics import quaternion_xyzw
+from rover_model.kinematics import WHEEL_NAMES, quaternion_xyzw
 from rover_model.motor import FSRL_MOTORS, MotorParams
 from rover_model.stability import EARTH_GRAVITY_M_S2
 from rover_model.terrain import Terrain
@@ -64,7 +65,7 @@ WHEEL_SHAPES = {"ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID, "cylinder": mujoco
 _INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
                 "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 _CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
-# Side offsets along the body's y axis (right side at -track/2) and the wheels of each side in wheel order.
+# The sides and their offsets along the body's y axis in tracks (the right side at -track/2).
 _SIDES = (("right", -0.5), ("left", 0.5))
 
 
@@ -93,6 +94,11 @@ class MujocoSettings:
     multiccd : bool
         MuJoCo's multi-point convex collision (off: on the study's box edges it gave horizontal normals and
         spikes).
+    native_ccd : bool
+        MuJoCo's own convex collision (the default of MuJoCo 4) instead of libccd with its normal fix. Off: against
+        the height field's prisms its penetration search resolved a wheel crossing a grid line through a prism's
+        side wall, with horizontal normals, contact forces of 18 times the weight and 1.5 mm penetration at a
+        crest.
     wheel_shape : {"ellipsoid", "cylinder"}
     weight_at : {"parts", "centre_of_mass"}
         Where the weight acts (module docstring).
@@ -223,7 +229,7 @@ def _full_inertia(inertia) -> list[float]:
     return [float(i[0, 0]), float(i[1, 1]), float(i[2, 2]), float(i[0, 1]), float(i[0, 2]), float(i[1, 2])]
 
 
-def _chassis_inertial(geometry: RoverGeometry, body_center) -> tuple[float, np.ndarray, np.ndarray]:
+def _chassis_inertial(geometry: RoverGeometry) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, centre (main body frame) and inertia of everything fixed to the main body."""
     m = geometry.mass
     length = geometry.wheelbase_m
@@ -345,7 +351,7 @@ def rover_spec(geometry: RoverGeometry, terrain: Terrain, *, motors=FSRL_MOTORS,
     chassis.name = "chassis"
     chassis.pos = [0.0, 0.0, nom.rocker_pivot_m[1] + geometry.wheel_radius_m]
     chassis.gravcomp = gravcomp
-    mass, center, inertia = _chassis_inertial(geometry, chassis.pos)
+    mass, center, inertia = _chassis_inertial(geometry)
     chassis.mass, chassis.ipos, chassis.fullinertia = mass, center.tolist(), _full_inertia(inertia)
     chassis.explicitinertial = True
     chassis.add_freejoint().name = "chassis"
@@ -384,7 +390,7 @@ def rover_spec(geometry: RoverGeometry, terrain: Terrain, *, motors=FSRL_MOTORS,
 
     def wheel(parent, index, origin, axle):
         motor = motors[index]
-        name = _WHEELS[index]
+        name = WHEEL_NAMES[index]
         body = parent.add_body()
         body.name = name
         body.pos = (axle - origin).tolist()
@@ -443,8 +449,6 @@ def rover_spec(geometry: RoverGeometry, terrain: Terrain, *, motors=FSRL_MOTORS,
     return spec
 
 
-_WHEELS = ("rear_right", "middle_right", "front_right", "rear_left", "middle_left", "front_left")
-
 
 def _hfield_heights(terrain: Terrain, scale_m: float) -> np.ndarray:
     """The height field's data (row-major, values in [0, 1] of ``scale_m`` above the lowest point) for a terrain.
@@ -479,15 +483,16 @@ def build_model(geometry: RoverGeometry, terrain: Terrain, *, motors=FSRL_MOTORS
     def ids(kind, names):
         return np.array([mujoco.mj_name2id(model, kind, n) for n in names], dtype=np.int64)
 
-    joints = ids(mujoco.mjtObj.mjOBJ_JOINT, _WHEELS)
+    joints = ids(mujoco.mjtObj.mjOBJ_JOINT, WHEEL_NAMES)
     suspension = ids(mujoco.mjtObj.mjOBJ_JOINT, SUSPENSION_NAMES)
     chassis = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "chassis"))
     sensor = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "accelerometer"))
     return RoverMujocoModel(
         model=model, settings=settings, geometry=geometry, terrain=terrain, chassis_body=chassis,
-        wheel_bodies=ids(mujoco.mjtObj.mjOBJ_BODY, _WHEELS), wheel_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, _WHEELS),
+        wheel_bodies=ids(mujoco.mjtObj.mjOBJ_BODY, WHEEL_NAMES),
+        wheel_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, WHEEL_NAMES),
         wheel_dofs=model.jnt_dofadr[joints].astype(np.int64), wheel_qpos=model.jnt_qposadr[joints].astype(np.int64),
-        actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, _WHEELS),
+        actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, WHEEL_NAMES),
         suspension_qpos=model.jnt_qposadr[suspension].astype(np.int64),
         suspension_dofs=model.jnt_dofadr[suspension].astype(np.int64),
         terrain_geom=int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain")),

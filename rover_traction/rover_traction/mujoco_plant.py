@@ -170,10 +170,10 @@ def _observe_kernel(xpos, xmat, cvel, root_com, qvel, qpos, qfrc_actuator, qfrc_
                     slip_out, states_out, tau_out):
     """A control period's outputs of one trial from its state (kinematics and velocities computed) and the contacts
     accumulated over ``samples`` physics steps (which it clears, with ``touching`` and ``speed_acc``): per wheel, the
-    mean contact force split along the load-weighted contact normal (projected into the wheel plane), the tangent in that plane and the axle; the
-    force-weighted contact point; speed, angle, kinematic slip, contact state and output torque. Returns the right
-    middle wheel centre's advance along the heading since the start, m, its speed along it, m/s, the body's tilt
-    from the vertical, rad, and whether every wheel is over the terrain map."""
+    mean contact force split along the load-weighted contact normal (projected into the wheel plane), the tangent
+    in that plane and the axle; the force-weighted contact point; speed, angle, kinematic slip, contact state and
+    output torque. Returns the right middle wheel centre's advance along the heading since the start, m, its speed
+    along it, m/s, the body's tilt from the vertical, rad, and whether every wheel is over the terrain map."""
     inside = True
     advance = 0.0
     speed = 0.0
