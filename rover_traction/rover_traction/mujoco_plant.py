@@ -330,7 +330,8 @@ class MujocoPlant:
     motor_work_j = _Copy("Work of the motors' drive torques on the wheels so far (n,), J.")
     max_energy_rise_j = _Copy("Largest rise of the mechanical energy (kinetic and gravitational) less the motors' "
                               "work since time 0 above its lowest earlier value (n,), J: energy gained over an "
-                              "interval beyond the motors' work in it (0 when nothing creates energy).")
+                              "interval beyond the motors' work in it (0 when nothing creates energy); with "
+                              "weight_at='parts' only (the lumped weight is applied, not a potential).")
 
     def __init__(self, task: Task, *, n_trials: int = 1, seed: int = 0, control_rate_hz: float = 100.0,
                  sensors: SensorParams = SensorParams(), randomisation: Randomisation = Randomisation(),
