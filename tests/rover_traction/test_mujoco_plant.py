@@ -15,6 +15,7 @@ from rover_model.errors import RoverModelError
 from rover_model.geometry import preset
 from rover_model.kinematics import solve_posture
 from rover_model.planar import WheelState
+from rover_model.stability import EARTH_GRAVITY_M_S2 as G
 from rover_model.statics import solve_statics
 from rover_traction.controller import WheelMeasurements, make_controller
 from rover_traction.mujoco_model import MujocoSettings
@@ -23,7 +24,6 @@ from rover_traction.simulation import Outcome, Randomisation, RoverSimulator, Se
 from rover_traction.tasks import Task, make_task
 
 QUIET = Randomisation(mu_rel_sd=0.0, start_sd_m=0.0, motor_rel_sd=0.0, sensor_noise=False)
-G = 9.80665
 
 
 def _at_rest(task, settings=MujocoSettings(), seconds=0.5, **kwargs):
@@ -71,7 +71,7 @@ def test_flat_ground_at_rest_masses_where_they_are(geometry):
     expected = np.tile(hand_normal_forces(g), 2)
     assert_allclose(plant.normal[0], expected, atol=0.05)
     assert math.isclose(plant.normal[0].sum(), g.total_mass_kg * G, rel_tol=1e-4)
-    assert np.abs(plant.traction[0]).max() < 0.05 and np.abs(plant.lateral[0]).max() < 0.05 * g.total_mass_kg
+    assert np.abs(plant.traction[0]).max() < 0.05 and np.abs(plant.lateral[0]).max() < 0.05
 
 
 @pytest.mark.parametrize("geometry", ["fsrl", "lsr1"])
