@@ -34,7 +34,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rover_traction import simulation  # noqa: E402
-from rover_traction.controller import make_controller  # noqa: E402
+from rover_traction.registry import make_controller  # noqa: E402
 from rover_traction.mujoco_plant import MujocoPlant  # noqa: E402
 
 PLANTS = {"quasi_static": None, "mujoco": MujocoPlant}

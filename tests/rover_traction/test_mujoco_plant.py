@@ -17,7 +17,8 @@ from rover_model.kinematics import solve_posture
 from rover_model.planar import WheelState
 from rover_model.stability import EARTH_GRAVITY_M_S2 as G
 from rover_model.statics import solve_statics
-from rover_traction.controller import WheelMeasurements, make_controller
+from rover_traction.controller import WheelMeasurements
+from rover_traction.registry import make_controller
 from rover_traction.mujoco_model import MujocoSettings
 from rover_traction.mujoco_plant import MujocoPlant
 from rover_traction.simulation import Outcome, Randomisation, RoverSimulator, SensorParams, simulate
