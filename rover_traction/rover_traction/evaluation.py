@@ -19,7 +19,9 @@ Examples
 --------
 ``rover-eval`` (both thesis tasks, fuzzy and PI, 200 trials each),
 ``rover-eval --task slope18 --controller fuzzy pi off --trials 50 --json out.json --plot-dir plots``,
-``rover-eval --task custom --custom-slope-deg 20 --custom-step-height-m 0.05 --custom-mu-static 0.5 --jobs 2``.
+``rover-eval --task custom --custom-slope-deg 20 --custom-step-height-m 0.05 --custom-mu-static 0.5 --jobs 2``,
+``rover-eval --plant mujoco --task slope18_verge --trials 20`` (the dynamic plant,
+:mod:`rover_traction.plants`).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from rover_model import validation
 from rover_model.errors import GeometryError, RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import WHEEL_NAMES
+from rover_traction.plants import DEFAULT_PLANT, PLANT_NAMES, PLANTS, plant_factory
 from rover_traction.registry import CONTROLLER_NAMES, make_controller
 from rover_traction.simulation import TASK_NAMES, Outcome, Randomisation, SensorParams, Task, make_task, simulate
 
@@ -618,6 +621,8 @@ class EvaluationJob:
         Record trial 0 for a plot.
     show_progress : bool
         Write progress lines to stderr.
+    plant : str
+        The plant, one of :data:`rover_traction.plants.PLANT_NAMES`.
     """
 
     task: Task
@@ -628,6 +633,7 @@ class EvaluationJob:
     randomisation: Randomisation
     trace: bool = False
     show_progress: bool = True
+    plant: str = DEFAULT_PLANT
 
     @property
     def label(self) -> str:
@@ -711,6 +717,7 @@ def run_job(job: EvaluationJob) -> JobResult:
     result = simulate(
         job.task, controller, n_trials=job.n_trials, seed=job.seed, control_rate_hz=job.control_rate_hz,
         sensors=SensorParams(), randomisation=job.randomisation, trace=job.trace, progress=progress,
+        plant=plant_factory(job.plant),
     )
     elapsed = time.perf_counter() - start
     if progress.last_decile < 10:
@@ -756,6 +763,8 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"tasks to run: {', '.join(tasks)}")
     p.add_argument("--controller", nargs="+", choices=CONTROLLER_NAMES, default=list(DEFAULT_CONTROLLERS),
                    metavar="CONTROLLER", help=f"controllers to compare: {', '.join(CONTROLLER_NAMES)}")
+    p.add_argument("--plant", choices=PLANT_NAMES, default=DEFAULT_PLANT,
+                   help="the rover the controllers drive: " + "; ".join(f"{e.name}, {e.summary}" for e in PLANTS))
     p.add_argument("--trials", type=_positive_int, default=200, help="randomised trials per task and controller")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the random draws (the same for every combination)")
@@ -852,10 +861,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None] = print) -> tuple[E
     jobs = [
         EvaluationJob(task=task, controller=controller, n_trials=args.trials, seed=args.seed,
                       control_rate_hz=args.control_rate_hz, randomisation=randomisation,
-                      trace=args.plot_dir is not None, show_progress=not args.quiet)
+                      trace=args.plot_dir is not None, show_progress=not args.quiet, plant=args.plant)
         for task in tasks for controller in dict.fromkeys(args.controller)
     ]
-    say(f"{PROG}: {geometry.name} rover, {len(tasks)} task(s) x {len(jobs) // len(tasks)} controller(s), "
+    say(f"{PROG}: {geometry.name} rover on the {args.plant} plant, {len(tasks)} task(s) x {len(jobs) // len(tasks)} controller(s), "
         f"{args.trials} trials each, seed {args.seed}, control at {args.control_rate_hz:g} Hz, "
         f"{min(args.jobs, len(jobs))} worker(s)")
     results = _run_jobs(jobs, args.jobs)
@@ -872,7 +881,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None] = print) -> tuple[E
             say(f"  wrote {path}")
     if args.json is not None:
         settings = {
-            "geometry": geometry.name, "trials": args.trials, "seed": args.seed,
+            "geometry": geometry.name, "plant": args.plant, "trials": args.trials, "seed": args.seed,
             "control_rate_hz": args.control_rate_hz,
             "randomisation": {f.name: _jsonable(getattr(randomisation, f.name))
                               for f in dataclasses.fields(randomisation)},

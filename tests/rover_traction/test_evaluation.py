@@ -17,6 +17,7 @@ from rover_model.kinematics import WHEEL_NAMES
 from rover_traction.evaluation import (JSON_FORMAT, EvaluationError, EvaluationSummary, format_table, main,
                                        read_json, summarise, summary_table, trace_figure, wilson_interval,
                                        write_json)
+from rover_traction.plants import PLANT_NAMES
 from rover_traction.simulation import Outcome
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -248,7 +249,7 @@ def test_help(capsys):
     assert out.startswith("usage: rover-eval")
     for option in ("--task", "--controller", "--trials", "--seed", "--jobs", "--json", "--plot-dir",
                    "--custom-slope-deg", "--custom-step-height-m", "--custom-mu-static", "--geometry",
-                   "--control-rate-hz"):
+                   "--control-rate-hz", "--plant"):
         assert option in out
 
 
@@ -265,6 +266,7 @@ def test_help(capsys):
     (["--custom-step-height-m", "-0.01"], "expected a number >= 0"),
     (["--time-limit-s", "inf"], "expected a finite number"),
     (["--unknown-option"], "unrecognized arguments"),
+    (["--plant", "gazebo"], "invalid choice: 'gazebo'"),
 ])
 def test_argument_errors_exit_2(argv, message, capsys):
     assert main(argv) == 2
@@ -324,6 +326,24 @@ def test_end_to_end_run_writes_json_and_plots(tmp_path, capsys):
     for name in ("flat_pi.png", "flat_off.png"):
         data = (plots / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_plant_option_chooses_the_plant(tmp_path, capsys):
+    """A tiny run on each plant: the JSON and the heading name the plant, and the two plants' trials differ (the
+    same randomised trials, driven by different physics)."""
+    distances = {}
+    for plant in PLANT_NAMES:
+        out = tmp_path / f"{plant}.json"
+        code = main([*SHORT_FLAT, "--controller", "pi", "--plant", plant, "--quiet", "--json", str(out)])
+        captured = capsys.readouterr()
+        assert code == 0, captured.err
+        assert f"on the {plant} plant" in captured.out
+        summaries, doc = read_json(out)
+        assert doc["settings"]["plant"] == plant
+        assert [(s.task, s.controller, s.n_trials) for s in summaries] == [("flat", "pi", 2)]
+        distances[plant] = doc["trials"][0]["distance_m"]
+        assert all(d > 0.0 for d in distances[plant])        # the PI controller drives the rover on both
+    assert distances["quasi_static"] != distances["mujoco"]
 
 
 def test_custom_task_options_reach_the_task(tmp_path, capsys):
