@@ -38,6 +38,7 @@ setup(
     entry_points={
         'console_scripts': [
             'rover-eval = rover_traction.evaluation:main',
+            'estimator-check = rover_traction.estimator_check:main',
         ],
     },
 )
