@@ -78,7 +78,7 @@ def test_flat_ground_posture_is_exact_but_for_the_contacts_give():
 def test_odometry_runs_ahead_where_the_wheels_slip():
     """On the thesis's 18 degree slope at mu_s 0.33 the wheels slip and the rover stalls: wheel odometry overstates
     the distance, so the posture estimated from it is tens of centimetres ahead, on the slope where the rover is not;
-    from the true pose the same posture errors are small.  About 40 s."""
+    from the true pose the same posture errors are small.  Two 29 s trials: 1-2 min."""
     task = make_task("slope18")
     odometry, truth = (check_course(task, pose=pose) for pose in ("odometry", "truth"))
     assert odometry.outcome != "REACHED"
