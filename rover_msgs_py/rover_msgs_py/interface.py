@@ -48,6 +48,7 @@ right bogie, left rocker, left bogie.
 from __future__ import annotations
 
 import copy
+import math
 import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -80,7 +81,7 @@ __all__ = [
     # joints
     "WHEEL_JOINTS", "SUSPENSION_JOINTS", "N_WHEELS", "N_SUSPENSION_JOINTS",
     # topics
-    "TopicSpec", "TOPIC_TABLE", "TOPICS", "topic_spec",
+    "Limit", "TopicSpec", "TOPIC_TABLE", "TOPICS", "topic_spec",
     "TERRAIN_TOPIC", "CLOCK_TOPIC", "JOINT_STATES_TOPIC", "IMU_TOPIC", "ODOM_TOPIC", "GROUND_TRUTH_POSE_TOPIC",
     "CMD_VEL_TOPIC", "WHEEL_EFFORT_COMMAND_TOPIC", "POSTURE_TOPIC", "POSTURE_JOINT_STATES_TOPIC",
     "WHEEL_CONTACTS_NAMESPACE", "WHEEL_CONTACT_TOPICS", "WHEEL_SLIP_TOPIC", "DIAGNOSTICS_TOPIC", "MARKERS_TOPIC",
@@ -159,6 +160,34 @@ def _interface_name(cls: type, kind: str) -> str:
 
 
 @dataclass(frozen=True)
+class Limit:
+    """The plausible range of one quantity an incoming message carries: every element within ``[low, high]``.
+
+    Attributes
+    ----------
+    quantity : str
+        Name of the quantity, with its unit (``"wheel_velocity_rad_s"``), as :mod:`rover_msgs_py.inputs` reads it.
+    low, high : float
+        Bounds, in the quantity's unit.
+    unit : str
+        The unit, for the tables and the reasons of a refusal.
+    """
+
+    quantity: str
+    low: float
+    high: float
+    unit: str
+
+    def text(self) -> str:
+        """``quantity in [low, high] unit``."""
+        return f"{self.quantity} in [{self.low:g}, {self.high:g}] {self.unit}"
+
+
+def _within(quantity: str, bound: float, unit: str) -> Limit:
+    return Limit(quantity, -bound, bound, unit)
+
+
+@dataclass(frozen=True)
 class TopicSpec:
     """One topic of the interface.
 
@@ -174,6 +203,10 @@ class TopicSpec:
         Content and units.
     publisher : str
         Who publishes it (a node of ``rover_nodes``, or the user).
+    frame : str or None
+        The ``header.frame_id`` an incoming message must carry (None: not checked, or no header).
+    limits : tuple of Limit
+        Plausible ranges of what a subscriber reads from it; a message outside one is refused as implausible.
     """
 
     name: str
@@ -181,6 +214,16 @@ class TopicSpec:
     qos: QoSProfile
     description: str
     publisher: str = ""
+    frame: str | None = None
+    limits: tuple[Limit, ...] = ()
+
+    def limit(self, quantity: str) -> Limit:
+        """The :class:`Limit` of ``quantity``; MessageError if the topic states none."""
+        for limit in self.limits:
+            if limit.quantity == quantity:
+                return limit
+        raise MessageError(f"{self.name} states no plausible range of {quantity!r}; it states "
+                           f"{', '.join(lim.quantity for lim in self.limits) or 'none'}.")
 
     @property
     def type_name(self) -> str:
@@ -252,31 +295,49 @@ def contact_frame_id(wheel: int | str) -> str:
 #: Contact wrench topics, in wheel order.
 WHEEL_CONTACT_TOPICS: tuple[str, ...] = tuple(wheel_contact_topic(i) for i in range(N_WHEELS))
 
+#: Plausible torque, N m: five times the largest motor rating of the geometry presets (lsr1, 2 N m).
+PLAUSIBLE_TORQUE_NM = 10.0
+#: Plausible wheel rate, rad/s (the lab rover's motors reach about 2 rad/s at the wheel).
+PLAUSIBLE_WHEEL_RATE_RAD_S = 100.0
+#: Plausible horizontal extent of a map, m, from its origin.
+PLAUSIBLE_EXTENT_M = 1e5
+
 #: The interface's topics as documented: one row per topic, one row for the six wheel contact topics.
 TOPIC_TABLE: tuple[TopicSpec, ...] = (
     TopicSpec(TERRAIN_TOPIC, PointCloud2, TERRAIN_QOS,
               "terrain map: organized cloud, height = n_rows (along y, row 0 = lowest y), width = n_cols (along x), "
-              "float32 fields x y z in metres, frame map", "terrain_server"),
+              "float32 fields x y z in metres, frame map", "terrain_server", MAP_FRAME,
+              (_within("terrain_xy_m", PLAUSIBLE_EXTENT_M, "m"), _within("terrain_height_m", 1e4, "m"))),
     TopicSpec(CLOCK_TOPIC, Clock, CLOCK_QOS, "simulated time", "sim"),
     TopicSpec(JOINT_STATES_TOPIC, JointState, RELIABLE_QOS,
               "wheel joints: position rad, velocity rad/s (tachometers), effort N m (output torque); suspension "
-              "joints: position rad (potentiometers)", "sim"),
+              "joints: position rad (potentiometers)", "sim", None,
+              (_within("wheel_position_rad", 1e7, "rad"), _within("wheel_velocity_rad_s", PLAUSIBLE_WHEEL_RATE_RAD_S,
+                                                                    "rad/s"),
+               _within("wheel_effort_nm", PLAUSIBLE_TORQUE_NM, "N m"), _within("suspension_position_rad", math.pi,
+                                                                               "rad"))),
     TopicSpec(IMU_TOPIC, Imu, SENSOR_QOS,
               "accelerometer: specific force in base_link, m/s^2; orientation and rates unknown (covariance[0] = "
-              "-1)", "sim"),
+              "-1)", "sim", BASE_FRAME, (_within("linear_acceleration_m_s2", 160.0, "m/s^2"),)),
     TopicSpec(ODOM_TOPIC, Odometry, RELIABLE_QOS,
-              "wheel odometry of base_link in odom (= map at the start); drifts when wheels slip", "sim"),
+              "wheel odometry of base_link in odom (= map at the start); drifts when wheels slip", "sim", ODOM_FRAME,
+              (_within("position_m", PLAUSIBLE_EXTENT_M, "m"), _within("linear_velocity_m_s", 10.0, "m/s"),
+               _within("angular_velocity_rad_s", 20.0, "rad/s"))),
     TopicSpec(GROUND_TRUTH_POSE_TOPIC, PoseStamped, RELIABLE_QOS, "simulated true pose of base_link in map", "sim"),
     TopicSpec(CMD_VEL_TOPIC, Twist, COMMAND_QOS, "body velocity command: linear.x m/s, angular.z rad/s (skid "
-              "steering)", "the user (the stack)"),
+              "steering)", "the user (the stack)", None,
+              (_within("speed_m_s", 5.0, "m/s"), _within("yaw_rate_rad_s", 10.0, "rad/s"))),
     TopicSpec(WHEEL_EFFORT_COMMAND_TOPIC, Float64MultiArray, COMMAND_QOS,
-              "six wheel torque commands, N m, wheel order", "traction_controller"),
-    TopicSpec(POSTURE_TOPIC, PoseStamped, RELIABLE_QOS, "estimated pose of base_link in map", "posture_estimator"),
+              "six wheel torque commands, N m, wheel order", "traction_controller", None,
+              (_within("torque_nm", PLAUSIBLE_TORQUE_NM, "N m"),)),
+    TopicSpec(POSTURE_TOPIC, PoseStamped, RELIABLE_QOS, "estimated pose of base_link in map", "posture_estimator",
+              MAP_FRAME, (_within("position_m", PLAUSIBLE_EXTENT_M, "m"),)),
     TopicSpec(POSTURE_JOINT_STATES_TOPIC, JointState, RELIABLE_QOS, "estimated suspension joint positions, rad",
               "posture_estimator"),
     TopicSpec(_WHEEL_CONTACT_ROW, WrenchStamped, RELIABLE_QOS,
               "contact of the wheel, in its contact frame: force.z normal N, force.x traction N, force.y lateral N, "
-              "torque.y drive torque N m", "force_estimator"),
+              "torque.y drive torque N m", "force_estimator", None,
+              (_within("force_n", 1e5, "N"), _within("drive_torque_nm", PLAUSIBLE_TORQUE_NM, "N m"))),
     TopicSpec(WHEEL_SLIP_TOPIC, Float64MultiArray, RELIABLE_QOS,
               "six slip ratios abs(T) / (mu_s N), wheel order", "force_estimator"),
     TopicSpec(DIAGNOSTICS_TOPIC, DiagnosticArray, RELIABLE_QOS, "status of every node and wheel", "every node"),
@@ -288,7 +349,7 @@ TOPIC_TABLE: tuple[TopicSpec, ...] = (
 def _expanded(row: TopicSpec) -> tuple[TopicSpec, ...]:
     if row.name != _WHEEL_CONTACT_ROW:
         return (row,)
-    return tuple(replace(row, name=topic) for topic in WHEEL_CONTACT_TOPICS)
+    return tuple(replace(row, name=topic, frame=contact_frame_id(i)) for i, topic in enumerate(WHEEL_CONTACT_TOPICS))
 
 
 #: Every topic of the interface by name (read-only mapping), the wheel contact topics one by one.
@@ -432,12 +493,16 @@ def _short_type(type_name: str) -> str:
 
 def topic_table_markdown() -> str:
     """:data:`TOPIC_TABLE` as the README's Markdown table (topic, type, QoS profile, from, content)."""
-    lines = ["| topic | type | QoS profile | from | content |", "|---|---|---|---|---|"]
+    lines = ["| topic | type | QoS profile | from | content | frame, plausible ranges of what comes in |",
+             "|---|---|---|---|---|---|"]
     for row in TOPIC_TABLE:
         qos = _qos_text(row.qos)
         name, _, rest = qos.partition(" ")
+        checks = ([f"frame `{row.frame}`"] if row.frame else []) + [lim.text() for lim in row.limits]
+        if row.name == _WHEEL_CONTACT_ROW:
+            checks.insert(0, "frame `<wheel joint>_contact`")
         lines.append(f"| `{row.name}` | `{_short_type(row.type_name)}` | `{name}` {rest} | {row.publisher} | "
-                     f"{row.description} |")
+                     f"{row.description} | {'; '.join(checks) or '-'} |")
     return "\n".join(lines)
 
 

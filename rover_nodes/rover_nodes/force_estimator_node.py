@@ -42,8 +42,11 @@ Levels: those of :mod:`rover_model.health` for each wheel and for the rover (wit
 ``stability_warn_margin`` and ``stability_error_margin``, and the angle between the pose's orientation and the
 solved posture's).
 
-Faults: no terrain, a malformed message, a pose off the map or without a posture, joint states without the six
-wheels or with non-finite values, an input older than ``input_timeout_s``.  Each is logged (again every
+Every incoming message passes :class:`rover_msgs_py.inputs.InputGate`: a refused one (frame, stamp, malformed,
+implausible) is counted in the rover status (``rejected_messages``, ``rejected:<topic>:<reason>``) and changes
+nothing: the last valid input is kept and ages (on the steady clock and the node's, the larger), so a dead
+simulator makes the inputs stale.  A stopped or jumping ``/clock`` raises the rover status to STALE or ERROR.
+Faults: no terrain, a pose off the map or without a posture, an input older than ``input_timeout_s``.  Each is logged (again every
 :data:`LOG_THROTTLE_S` while it lasts) and makes every status ERROR with the reason (the wheel keys and the rover's
 ``stability_margin`` and ``power_w`` then read ``nan``, unknown; ``energy_j`` keeps its total); the node publishes zero wrenches
 and zero slip ratios once, stamped with its clock, deletes the rover markers, and keeps running.
@@ -88,11 +91,10 @@ from rover_model.pose_tracking import PoseTracker
 from rover_model.stability import stability_margin
 from rover_model.terrain import Terrain
 from rover_msgs_py import markers
-from rover_msgs_py.conversions import (contact_wrench, diagnostic_array, diagnostic_status, joint_state_to_wheels,
-                                       pointcloud_to_terrain, pose_stamped_to_arrays, seconds_from_stamp,
-                                       slip_to_message)
+from rover_msgs_py.conversions import contact_wrench, diagnostic_array, diagnostic_status, slip_to_message
 from rover_msgs_py.errors import MessageError
-from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MAP_FRAME, MARKERS_TOPIC, N_WHEELS,
+from rover_msgs_py.inputs import InputGate, read_pose, read_terrain, read_wheels
+from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, MARKERS_TOPIC, N_WHEELS,
                                      POSTURE_TOPIC, TERRAIN_TOPIC, TOPICS, WHEEL_CONTACT_TOPICS,
                                      WHEEL_DIAGNOSTIC_KEYS, WHEEL_JOINTS, WHEEL_SLIP_TOPIC, create_publisher,
                                      create_subscription)
@@ -146,7 +148,6 @@ _LEVELS = {Level.OK: DiagnosticStatus.OK, Level.WARN: DiagnosticStatus.WARN, Lev
 class _Pose:
     position_m: np.ndarray
     quaternion_xyzw: np.ndarray
-    received_ns: int
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,6 @@ class _Wheels:
     velocities_rad_s: np.ndarray
     efforts_nm: np.ndarray
     stamp: object
-    received_ns: int
 
 
 class ForceEstimator(Node):
@@ -162,6 +162,7 @@ class ForceEstimator(Node):
 
     def __init__(self, node_name: str = "force_estimator", **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        self._inputs = InputGate(self)
         self._declared = False
         self._pending_geometry: RoverGeometry | None = None   # loaded by the validation of ``geometry``
         # Registered before declaring, so that launch-time values are validated too.
@@ -250,37 +251,35 @@ class ForceEstimator(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    # A refused message (rover_msgs_py.inputs) replaces nothing: the last valid input stays, and ages.
     def _on_terrain(self, msg) -> None:
-        try:
-            terrain = pointcloud_to_terrain(msg, name="terrain")
-        except MessageError as error:
-            self._terrain, self._terrain_fault = None, f"invalid terrain on {TERRAIN_TOPIC}: {error}"
-        else:
-            self._terrain, self._terrain_fault = terrain, ""
-            n_rows, n_cols = terrain.shape
-            self.get_logger().info(f"terrain received: {n_rows} x {n_cols} points, spacing {terrain.spacing_m:.6g} m")
+        terrain = self._inputs.admit(TERRAIN_TOPIC, msg, read_terrain)
+        if terrain is None:
+            return
+        self._terrain, self._terrain_fault = terrain, ""
+        n_rows, n_cols = terrain.shape
+        self.get_logger().info(f"terrain received: {n_rows} x {n_cols} points, spacing {terrain.spacing_m:.6g} m")
         self._terrain_marker = None
         self._changed = True
 
+    # A refused pose or joint state is reported (ERROR) until the next valid one, which clears it.
     def _on_pose(self, msg) -> None:
-        try:
-            position, quaternion = pose_stamped_to_arrays(msg, frame_id=MAP_FRAME)
-        except MessageError as error:
-            self._pose, self._pose_fault = None, f"invalid pose on {POSTURE_TOPIC}: {error}"
+        pose = self._inputs.admit(POSTURE_TOPIC, msg, read_pose)
+        if pose is None:
+            self._pose_fault = f"invalid pose on {self._inputs.last_refusal}"
         else:
-            self._pose, self._pose_fault = _Pose(position, quaternion, self._now_ns()), ""
+            self._pose, self._pose_fault = _Pose(*pose), ""
         self._changed = True
 
     def _on_joint_state(self, msg) -> None:
-        try:
-            _, velocities, efforts = joint_state_to_wheels(msg)
-            stamp_s = seconds_from_stamp(msg.header.stamp)
-        except MessageError as error:
-            self._wheels, self._wheels_fault = None, f"invalid joint state on {JOINT_STATES_TOPIC}: {error}"
-        else:
-            self._wheels = _Wheels(velocities, efforts, msg.header.stamp, self._now_ns())
-            self._wheels_fault = ""
-            self._energy.add(stamp_s, float(np.sum(motor_power_w(efforts))))
+        wheels = self._inputs.admit(JOINT_STATES_TOPIC, msg, read_wheels)
+        if wheels is None:
+            self._wheels_fault = f"invalid joint state on {self._inputs.last_refusal}"
+            self._changed = True
+            return
+        _, velocities, efforts = wheels
+        self._wheels, self._wheels_fault = _Wheels(velocities, efforts, msg.header.stamp), ""
+        self._energy.add(self._inputs.last(JOINT_STATES_TOPIC).stamp_s, float(np.sum(motor_power_w(efforts))))
         self._changed = True
 
     # ------------------------------------------------------------------------------------------ estimation
@@ -289,12 +288,9 @@ class ForceEstimator(Node):
         for fault in (self._terrain_fault, self._pose_fault, self._wheels_fault):
             if fault:
                 return fault
-        now = self._now_ns()
-        timeout_ns = self._p["input_timeout_s"] * 1e9
-        for what, topic, received in (("pose", POSTURE_TOPIC, self._pose.received_ns),
-                                      ("joint state", JOINT_STATES_TOPIC, self._wheels.received_ns)):
-            if now - received > timeout_ns:
-                return (f"stale {what}: none on {topic} for more than input_timeout_s = "
+        for what, topic in (("pose", POSTURE_TOPIC), ("joint state", JOINT_STATES_TOPIC)):
+            if self._inputs.age_s(topic) > self._p["input_timeout_s"]:   # steady clock or node clock
+                return (f"stale {what}: none valid on {topic} for more than input_timeout_s = "
                         f"{self._p['input_timeout_s']:g} s")
         return ""
 
@@ -417,10 +413,10 @@ class ForceEstimator(Node):
             for joint in WHEEL_JOINTS:
                 statuses.append(diagnostic_status(f"{node}: {joint}", DiagnosticStatus.ERROR, f"no estimate: {reason}",
                                                   dict.fromkeys(WHEEL_DIAGNOSTIC_KEYS, math.nan)))
-            statuses.append(diagnostic_status(
-                f"{node}: rover", DiagnosticStatus.ERROR, reason,
+            statuses.append(diagnostic_status(f"{node}: rover", *self._inputs.annotate(
+                DiagnosticStatus.ERROR, reason,
                 {"stability_margin": math.nan, "power_w": math.nan, "energy_j": self._energy.energy_j,
-                 "contact_model": self._p["contact_model"]}))
+                 "contact_model": self._p["contact_model"]})))
         else:
             velocities = self._wheels.velocities_rad_s
             for i, joint in enumerate(WHEEL_JOINTS):
@@ -434,11 +430,11 @@ class ForceEstimator(Node):
             level, message = rover_level(e, warn_margin=self._p["stability_warn_margin"],
                                          error_margin=self._p["stability_error_margin"],
                                          orientation_error_rad=self._orientation_error_rad)
-            statuses.append(diagnostic_status(f"{node}: rover", _LEVELS[level], message, {
+            statuses.append(diagnostic_status(f"{node}: rover", *self._inputs.annotate(_LEVELS[level], message, {
                 "stability_margin": e.stability_margin, "power_w": e.power_w, "energy_j": self._energy.energy_j,
                 "support_margin": e.support_margin, "consistent": e.consistent,
                 "orientation_error_rad": self._orientation_error_rad, "net_force_x_n": e.net_force_x_n,
-                "contact_model": self._p["contact_model"], "terrain": self._terrain.fingerprint}))
+                "contact_model": self._p["contact_model"], "terrain": self._terrain.fingerprint})))
         self._diagnostics_pub.publish(diagnostic_array(statuses, self.get_clock().now()))
 
 

@@ -77,12 +77,11 @@ from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.odometry import map_pose_from_odometry
 from rover_model.terrain import Terrain
 from rover_model.units import STANDARD_GRAVITY_M_S2
-from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, imu_to_acceleration,
-                                       joint_state_to_suspension, odometry_to_arrays, pointcloud_to_terrain,
-                                       posture_to_joint_state, posture_to_pose_stamped, seconds_from_stamp)
+from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, posture_to_joint_state,
+                                       posture_to_pose_stamped)
 from rover_msgs_py.errors import MessageError
-from rover_msgs_py.interface import (BASE_FRAME, DIAGNOSTICS_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_FRAME,
-                                     ODOM_TOPIC, POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, SUSPENSION_JOINTS,
+from rover_msgs_py.inputs import InputGate, Refusal, read_imu, read_odometry, read_suspension, read_terrain
+from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_TOPIC, POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, SUSPENSION_JOINTS,
                                      TERRAIN_TOPIC, create_publisher, create_subscription)
 from rover_msgs_py.node_runtime import run_node
 from rover_msgs_py.parameters import ParameterSpec, ParameterTable
@@ -96,6 +95,7 @@ POSTURE_DIAGNOSTIC_KEYS = (
     "imu_roll_rad", "imu_pitch_rad", "imu_quasi_static", "solve_time_ms", "posture_solves", "body_residual_m",
     "odom_age_s", "joint_states_age_s", "imu_age_s", "estimates", "rejected_messages", "last_rejected",
     "contact_model", "geometry", "terrain")
+# The ages above are on the steady clock and the node's clock (the larger): see rover_msgs_py.inputs.
 
 _LOG_THROTTLE_S = 5.0
 _NS_PER_S = 1e9
@@ -137,7 +137,7 @@ _RESTART_PARAMETERS = ("contact_model", "odom_origin_in_map")  # a new value re-
 # -------------------------------------------------------------------------------------------------------- node
 @dataclass(frozen=True)
 class _Odometry:
-    """A valid odometry message, converted: its stamp, the body's pose in ``odom``, when it was received (ns).
+    """A valid odometry message, converted: its stamp, the body's pose in ``odom``.
 
     Its map pose is computed when it is estimated (with the ``odom_origin_in_map`` of that moment): most messages
     of a fast simulation are superseded before the estimate timer runs.
@@ -146,7 +146,6 @@ class _Odometry:
     stamp: object
     position_m: np.ndarray
     orientation_xyzw: np.ndarray
-    received_ns: int
 
 
 @dataclass(frozen=True)
@@ -160,6 +159,7 @@ class PostureEstimator(Node):
 
     def __init__(self, node_name: str = "posture_estimator", **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        self._inputs = InputGate(self)
         self._terrain: Terrain | None = None
         self._geometry: RoverGeometry | None = None
         self._pending_geometry: RoverGeometry | None = None
@@ -169,10 +169,7 @@ class PostureEstimator(Node):
         self._estimate: _Estimate | None = None    # the newest estimate, None after a failure
         self._failure: tuple[str, str] | None = None   # (code, text) of the newest estimate's failure
         self._offset: np.ndarray | None = None     # warm start of solve_posture_at_body
-        self._measured: tuple[np.ndarray, int] | None = None   # suspension angles, received (ns)
-        self._imu_received_ns: int | None = None
-        self._rejected = 0
-        self._last_rejected = ""
+        self._measured: np.ndarray | None = None   # suspension angles, rad
         self._bad_inputs: dict[str, str] = {}      # topic -> reason, while its newest message is rejected
         self._published = 0
         self._estimate_timer = None
@@ -244,23 +241,19 @@ class PostureEstimator(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _reject(self, topic: str, error: Exception, level: str = "warn") -> None:
-        self._rejected += 1
-        self._last_rejected = f"{topic}: {error}"
-        # One call site per severity: rclpy's throttled logging is keyed by call site and severity.
-        if level == "error":
-            self.get_logger().error(f"dropped a {topic} message: {error}", throttle_duration_sec=_LOG_THROTTLE_S)
+    # A message the input gate refuses is counted there and changes nothing: the last valid input stays, and ages.
+    def _admit(self, topic: str, msg, reader):
+        value = self._inputs.admit(topic, msg, reader)
+        if value is None:
+            self._bad_inputs[topic] = self._inputs.last_refusal
         else:
-            self.get_logger().warning(f"dropped a {topic} message: {error}", throttle_duration_sec=_LOG_THROTTLE_S)
+            self._bad_inputs.pop(topic, None)
+        return value
 
     def _on_terrain(self, msg) -> None:
-        try:
-            terrain = pointcloud_to_terrain(msg, name="terrain")
-        except MessageError as error:
-            self._bad_inputs[TERRAIN_TOPIC] = str(error)
-            self._reject(TERRAIN_TOPIC, error)
+        terrain = self._admit(TERRAIN_TOPIC, msg, read_terrain)
+        if terrain is None:
             return
-        self._bad_inputs.pop(TERRAIN_TOPIC, None)
         self._terrain, self._offset = terrain, None
         n_rows, n_cols = terrain.shape
         self.get_logger().info(
@@ -270,46 +263,38 @@ class PostureEstimator(Node):
             self._unsolved = True   # estimate the newest odometry again, on the new terrain
 
     def _on_odometry(self, msg) -> None:
-        try:
-            position, orientation, _, _ = odometry_to_arrays(msg, ODOM_FRAME, child_frame_id=BASE_FRAME)
-            seconds_from_stamp(msg.header.stamp)
-        except MessageError as error:
-            self._odom_rejected(error)
+        odometry = self._admit(ODOM_TOPIC, msg, read_odometry)
+        if odometry is None:    # reported (ERROR) until the next valid one; the last estimate stays
+            self._odom_error, self._unsolved = self._bad_inputs.pop(ODOM_TOPIC), False
             return
+        position, orientation, _, _ = odometry
         self._odom_error = ""
-        self._newest = _Odometry(stamp=msg.header.stamp, position_m=position, orientation_xyzw=orientation,
-                                 received_ns=self._now_ns())
+        self._newest = _Odometry(stamp=msg.header.stamp, position_m=position, orientation_xyzw=orientation)
         self._unsolved = True
 
     def _odom_rejected(self, error: Exception) -> None:
+        """The newest odometry, accepted by the gate, cannot be estimated (its attitude): refused as implausible."""
         self._odom_error = str(error)
         self._unsolved = False
-        self._reject(ODOM_TOPIC, error, "error")
+        self._inputs.refuse(ODOM_TOPIC, Refusal("implausible", str(error)))
 
     def _on_joint_states(self, msg) -> None:
         if not any(name in SUSPENSION_JOINTS for name in msg.name):
             return   # a joint state of other joints (the wheels alone) is not for this node
-        try:
-            angles = joint_state_to_suspension(msg)
-        except MessageError as error:
-            self._bad_inputs[JOINT_STATES_TOPIC] = str(error)
-            self._reject(JOINT_STATES_TOPIC, error)
-            return
-        self._bad_inputs.pop(JOINT_STATES_TOPIC, None)
-        self._measured = (angles, self._now_ns())
+        angles = self._admit(JOINT_STATES_TOPIC, msg, read_suspension)
+        if angles is not None:
+            self._measured = angles
 
     def _on_imu(self, msg) -> None:
-        now = self._now_ns()
-        try:
-            acceleration = imu_to_acceleration(msg, BASE_FRAME)
-            stamp_s = seconds_from_stamp(msg.header.stamp)
-            self._filter.update(acceleration, stamp_s if stamp_s > 0.0 else now / _NS_PER_S)
-        except (MessageError, RoverModelError) as error:
-            self._bad_inputs[IMU_TOPIC] = str(error)
-            self._reject(IMU_TOPIC, error)
+        acceleration = self._admit(IMU_TOPIC, msg, read_imu)
+        if acceleration is None:
             return
-        self._bad_inputs.pop(IMU_TOPIC, None)
-        self._imu_received_ns = now
+        stamp_s = self._inputs.last(IMU_TOPIC).stamp_s
+        try:
+            self._filter.update(acceleration, stamp_s if stamp_s > 0.0 else self._now_ns() / _NS_PER_S)
+        except RoverModelError as error:    # a stamp the filter cannot take (it went back: a new time line)
+            self._filter = self._make_filter()
+            self.get_logger().warning(f"{IMU_TOPIC} filter restarted: {error}", throttle_duration_sec=_LOG_THROTTLE_S)
 
     # ------------------------------------------------------------------------------------------ estimate
     def _estimate_newest(self) -> None:
@@ -353,15 +338,10 @@ class PostureEstimator(Node):
         self.get_logger().error(text, throttle_duration_sec=_LOG_THROTTLE_S)
 
     # ------------------------------------------------------------------------------------------ diagnostics
-    def _age_s(self, received_ns: int | None, now_ns: int) -> float:
-        return math.nan if received_ns is None else (now_ns - received_ns) / _NS_PER_S
-
     def _status(self):
-        now = self._now_ns()
         timeout = self._param("odom_timeout_s")
-        odom_age = self._age_s(None if self._newest is None else self._newest.received_ns, now)
-        joints_age = self._age_s(None if self._measured is None else self._measured[1], now)
-        imu_age = self._age_s(self._imu_received_ns, now)
+        odom_age, joints_age, imu_age = (self._inputs.age_s(topic) for topic in (ODOM_TOPIC, JOINT_STATES_TOPIC,
+                                                                                 IMU_TOPIC))
         estimate = self._estimate
         values: dict = {key: math.nan for key in POSTURE_DIAGNOSTIC_KEYS}
         errors, warnings = [], []
@@ -394,7 +374,7 @@ class PostureEstimator(Node):
                           posture_solves=estimate.solution.solves,
                           body_residual_m=estimate.solution.body_residual_m)
             if self._measured is not None and joints_age <= timeout:
-                difference = np.abs(self._measured[0] - p.suspension_angles_rad)
+                difference = np.abs(self._measured - p.suspension_angles_rad)
                 i = int(np.argmax(difference))
                 suspension, worst_joint = float(difference[i]), SUSPENSION_JOINTS[i]
                 if suspension > self._param("suspension_warn_rad"):
@@ -415,7 +395,6 @@ class PostureEstimator(Node):
             imu_pitch_rad=math.nan if tilt_estimate is None else tilt_estimate.pitch_rad,
             imu_quasi_static=False if tilt_estimate is None else tilt_estimate.quasi_static,
             odom_age_s=odom_age, joint_states_age_s=joints_age, imu_age_s=imu_age, estimates=self._published,
-            rejected_messages=self._rejected, last_rejected=self._last_rejected,
             contact_model=self._param("contact_model"), geometry=self._param("geometry"),
             terrain="" if self._terrain is None else self._terrain.fingerprint)
         if estimate is None:
@@ -436,7 +415,7 @@ class PostureEstimator(Node):
                 notes.append("tilt agrees" if tilt_estimate.quasi_static
                              else "tilt not compared: the body accelerates (imu_quasi_static false)")
             level, message = DiagnosticStatus.OK, "; ".join(notes)
-        return diagnostic_status(f"{self.get_name()}: posture", level, message, values)
+        return diagnostic_status(f"{self.get_name()}: posture", *self._inputs.annotate(level, message, values))
 
     def _publish_diagnostics(self) -> None:
         self._diagnostics_pub.publish(diagnostic_array([self._status()], self.get_clock().now()))

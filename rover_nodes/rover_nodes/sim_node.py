@@ -94,9 +94,10 @@ from rclpy.parameter import Parameter
 from rover_model.errors import RoverModelError
 from rover_model.geometry import PRESETS, preset
 from rover_model.terrain import StepThenSlopeLayout
-from rover_msgs_py.conversions import (clock_message, command_to_torques, diagnostic_array, diagnostic_status,
+from rover_msgs_py.conversions import (clock_message, diagnostic_array, diagnostic_status,
                                        imu_message, odometry_message, rover_joint_state, stamp_from_seconds)
 from rover_msgs_py.errors import MessageError
+from rover_msgs_py.inputs import InputGate, read_torques
 from rover_msgs_py.interface import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, GROUND_TRUTH_POSE_TOPIC, IMU_TOPIC,
                                      JOINT_STATES_TOPIC, MAP_FRAME, N_WHEELS, ODOM_TOPIC, SIM_DIAGNOSTIC_KEYS,
                                      SIM_PAUSE_SERVICE, SIM_RESET_SERVICE, SIM_WATCHDOG_STATES,
@@ -363,6 +364,7 @@ class SimNode(Node):
             raise SimConfigurationError(str(error)) from None
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._inputs = InputGate(self)
         self._watchdog = CommandWatchdog(self._value("command_timeout_s"))
         self._pacing = PacingMeter()
         self._paused = bool(self._value("start_paused"))
@@ -552,14 +554,12 @@ class SimNode(Node):
 
     def _on_command(self, msg) -> None:
         """Validate a torque command; in lockstep, step with it at once."""
-        try:
-            torques = command_to_torques(msg)
-        except MessageError as error:
+        torques = self._inputs.admit(WHEEL_EFFORT_COMMAND_TOPIC, msg, read_torques,
+                                     label="refused torque command")
+        if torques is None:   # malformed, non-finite or beyond the plausible torque (rover_msgs_py.inputs)
             self._counts["invalid_commands"] += 1
             self._events["invalid"] += 1
-            self._last_invalid = str(error)
-            self.get_logger().error(f"refused torque command ({self._counts['invalid_commands']} so far): {error}",
-                                    throttle_duration_sec=LOG_THROTTLE_S)
+            self._last_invalid = self._inputs.last_refusal
             self._publish_diagnostics(event=True)
             return
         self._watchdog.accept(torques, self._clock_s)
@@ -735,7 +735,7 @@ class SimNode(Node):
                                                      else "commands stale: zero torques")
         else:
             level, message = DiagnosticStatus.OK, f"running, {sim.time_s:.2f} s, {float(res.distance_m[0]):.4f} m"
-        return diagnostic_status(f"{self.get_name()}: simulator", level, message, values)
+        return diagnostic_status(f"{self.get_name()}: simulator", *self._inputs.annotate(level, message, values))
 
     def _publish_diagnostics(self, event: bool = False) -> None:
         """Publish the status now; an event is skipped if a status went out very recently (the next reports it)."""

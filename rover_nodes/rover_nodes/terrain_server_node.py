@@ -52,6 +52,7 @@ from rover_model.geometry import preset
 from rover_model.terrain import Terrain
 from rover_msgs_py.conversions import diagnostic_array, diagnostic_status, terrain_to_pointcloud
 from rover_msgs_py.errors import MessageError
+from rover_msgs_py.inputs import InputGate
 from rover_msgs_py.interface import DIAGNOSTICS_TOPIC, MAP_FRAME, TERRAIN_TOPIC, create_publisher
 from rover_msgs_py.node_runtime import run_node
 from rover_msgs_py.parameters import ParameterSpec, ParameterTable
@@ -204,6 +205,7 @@ class TerrainServer(Node):
 
     def __init__(self, node_name: str = "terrain_server", **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        self._inputs = InputGate(self)            # the node's only input is /clock, on sim time
         self._terrain: Terrain | None = None      # the terrain published last
         self._source: str = ""                    # the ``terrain`` value it came from
         self._pending: Terrain | None = None      # built by the validation, adopted once the values are set
@@ -268,17 +270,18 @@ class TerrainServer(Node):
         name = f"{self.get_name()}: terrain"
         t = self._terrain
         if t is None:
-            status = diagnostic_status(name, DiagnosticStatus.ERROR, f"no terrain: {self._error}",
-                                       {"source": self.get_parameter("terrain").value, "frame_id": self._frame_id,
-                                        "published": self._published})
+            status = (DiagnosticStatus.ERROR, f"no terrain: {self._error}",
+                      {"source": self.get_parameter("terrain").value, "frame_id": self._frame_id,
+                       "published": self._published})
         else:
             n_rows, n_cols = t.shape
             heights = t.heights_m
-            status = diagnostic_status(name, DiagnosticStatus.OK, f"publishing {t.name}", {
+            status = (DiagnosticStatus.OK, f"publishing {t.name}", {
                 "source": self._source, "name": t.name, "rows": n_rows, "cols": n_cols,
                 "spacing_m": t.spacing_m, "x_min_m": t.x_min_m, "x_max_m": t.x_max_m,
                 "y_min_m": t.y_min_m, "y_max_m": t.y_max_m, "z_min_m": float(heights.min()),
                 "z_max_m": float(heights.max()), "frame_id": self._frame_id, "published": self._published})
+        status = diagnostic_status(name, *self._inputs.annotate(*status))
         self._diagnostics_pub.publish(diagnostic_array([status], self.get_clock().now()))
 
 

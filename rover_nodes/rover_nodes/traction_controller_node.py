@@ -57,10 +57,12 @@ A watchdog on the steady clock (it keeps running when a simulator's ``/clock`` s
 above ``joint_states_timeout_s`` makes the node command zero torque (once on entering that state, then every
 :data:`ZERO_REPEAT_PERIOD_S`), reset the controller to zero torques, log a WARN and report ERROR
 ``joint_states stale`` on ``/diagnostics``.  The next valid sample restarts the controller from zero torques.
-Before any sample nothing is commanded.  A sample that cannot be used (a wheel joint missing or listed twice,
-velocities not as many as names, a non-finite wheel velocity or stamp) gives no step and no command, a
-throttled WARN and a WARN status; if only such samples arrive, the watchdog zeroes the torques.  A malformed
-``/cmd_vel`` (non-finite) is ignored the same way; the previous one stays in force.
+Before any sample nothing is commanded.  Every message passes :class:`rover_msgs_py.inputs.InputGate`.  A sample it refuses (a wheel joint missing or
+listed twice, velocities not as many as names, a non-finite or implausible wheel velocity, a negative, future or
+backward stamp) gives no step and no command, a throttled WARN and a WARN status; if only such samples arrive,
+the watchdog zeroes the torques.  A refused ``/cmd_vel`` (non-finite, or beyond its plausible range) is ignored
+the same way; the previous one stays in force.  Refusals are counted per topic and reason in the status
+(``rejected:<topic>:<reason>``); a stopped or jumping ``/clock`` raises it to STALE or ERROR.
 
 Diagnostics
 -----------
@@ -111,13 +113,12 @@ from rover_model.errors import RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.pose_tracking import PoseTracker
 from rover_model.terrain import Terrain
-from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, joint_values, pointcloud_to_terrain,
-                                       pose_stamped_to_arrays, seconds_from_stamp, torques_to_command,
-                                       twist_to_velocity, wrench_to_contact)
+from rover_msgs_py.conversions import diagnostic_array, diagnostic_status, torques_to_command
 from rover_msgs_py.errors import MessageError
+from rover_msgs_py.inputs import InputGate, read_contact, read_pose, read_terrain, read_twist, read_wheel_velocities
 from rover_msgs_py.interface import (CMD_VEL_TOPIC, CONTROLLER_DIAGNOSTIC_KEYS, DIAGNOSTICS_TOPIC,
-                                     JOINT_STATES_TOPIC, MAP_FRAME, N_WHEELS, POSTURE_TOPIC, TERRAIN_TOPIC,
-                                     WHEEL_CONTACT_TOPICS, WHEEL_EFFORT_COMMAND_TOPIC, WHEEL_JOINTS,
+                                     JOINT_STATES_TOPIC, N_WHEELS, POSTURE_TOPIC, TERRAIN_TOPIC,
+                                     WHEEL_CONTACT_TOPICS, WHEEL_EFFORT_COMMAND_TOPIC,
                                      create_publisher, create_subscription)
 from rover_msgs_py.node_runtime import STARTUP_ERRORS, run_node
 from rover_msgs_py.parameters import ParameterSpec, ParameterTable
@@ -237,8 +238,7 @@ def settings_from_parameters(values: Mapping[str, Any], geometry: RoverGeometry 
 
 
 def _stamp_ns(stamp) -> int:
-    """Nanoseconds of a header stamp; MessageError if ``nanosec`` is out of range."""
-    seconds_from_stamp(stamp)
+    """Nanoseconds of a header stamp (checked by the input gate)."""
     return int(stamp.sec) * _NS_PER_S + int(stamp.nanosec)
 
 
@@ -283,27 +283,21 @@ class _ModelContextSource:
         self._subscriptions = []
         self._clear()
 
-    def _rejected(self, topic: str, error: Exception) -> None:
-        self._node.get_logger().warn(f"model context: ignored {topic}: {error}", throttle_duration_sec=LOG_THROTTLE_S)
-
     def _on_terrain(self, msg) -> None:
-        try:
-            self._terrain = pointcloud_to_terrain(msg, name="terrain")
-        except MessageError as error:
-            self._rejected(TERRAIN_TOPIC, error)
+        terrain = self._node.inputs.admit(TERRAIN_TOPIC, msg, read_terrain)
+        if terrain is not None:     # a refused terrain keeps the last valid one
+            self._terrain = terrain
 
     def _on_pose(self, msg) -> None:
-        try:
-            self._pose = pose_stamped_to_arrays(msg, frame_id=MAP_FRAME)
-        except MessageError as error:
-            self._rejected(POSTURE_TOPIC, error)
+        pose = self._node.inputs.admit(POSTURE_TOPIC, msg, read_pose)
+        if pose is not None:
+            self._pose = pose
 
     def _wrench_callback(self, wheel: int):
         def on_wrench(msg) -> None:
-            try:
-                self._normal_forces_n[wheel] = wrench_to_contact(msg).normal_force_n
-            except MessageError as error:
-                self._rejected(WHEEL_CONTACT_TOPICS[wheel], error)
+            contact = self._node.inputs.admit(WHEEL_CONTACT_TOPICS[wheel], msg, read_contact)
+            if contact is not None:
+                self._normal_forces_n[wheel] = contact.normal_force_n
         return on_wrench
 
     def context(self, geometry: RoverGeometry) -> ModelContext:
@@ -334,6 +328,7 @@ class TractionControllerNode(Node):
 
     def __init__(self, node_name: str = "traction_controller", **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        self.inputs = InputGate(self)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._declared = False
         self._pending: NodeSettings | None = None   # built by the validation, adopted once the values are set
@@ -451,13 +446,11 @@ class TractionControllerNode(Node):
 
     # ------------------------------------------------------------------------------------------ inputs
     def _on_cmd_vel(self, msg) -> None:
-        try:
-            speed_m_s, yaw_rate_rad_s = twist_to_velocity(msg)
-        except MessageError as error:
+        velocity = self.inputs.admit(CMD_VEL_TOPIC, msg, read_twist, label=f"ignored {CMD_VEL_TOPIC}")
+        if velocity is None:
             self._counts["bad_cmd_vel"] += 1
-            self.get_logger().warn(f"ignored {CMD_VEL_TOPIC}: {error}", throttle_duration_sec=LOG_THROTTLE_S)
             return
-        self._cmd_vel = (speed_m_s, yaw_rate_rad_s, self.get_clock().now().nanoseconds)
+        self._cmd_vel = (*velocity, self.get_clock().now().nanoseconds)
 
     def _cmd_vel_state(self) -> tuple[float, float, float, bool]:
         """Commanded speed (m/s), yaw rate (rad/s), age of the /cmd_vel (s, nan if none) and whether it timed out."""
@@ -478,15 +471,14 @@ class TractionControllerNode(Node):
         now_ns = self._steady.now().nanoseconds
         if self._first_sample_ns is None:
             self._first_sample_ns = now_ns  # arms the watchdog
-        try:
-            speeds = joint_values(msg, WHEEL_JOINTS, "velocity")
-            stamp_ns = _stamp_ns(msg.header.stamp)
-        except MessageError as error:
+        # A stamp that goes back is a restart of the controller (see Control period), not a refusal.
+        speeds = self.inputs.admit(JOINT_STATES_TOPIC, msg, read_wheel_velocities, monotonic=False,
+                                   label=f"ignored {JOINT_STATES_TOPIC} sample")
+        if speeds is None:
             self._counts["bad_samples"] += 1
-            self._last_error = str(error)
-            self.get_logger().warn(f"ignored {JOINT_STATES_TOPIC} sample: {error}",
-                                   throttle_duration_sec=LOG_THROTTLE_S)
+            self._last_error = self.inputs.last_refusal
             return
+        stamp_ns = _stamp_ns(msg.header.stamp)
         self._last_error = ""
         self._last_valid_ns = now_ns
         if self._stale:
@@ -598,7 +590,8 @@ class TractionControllerNode(Node):
             "geometry": s.geometry.name, "last_error": self._last_error, "model_context": self._model_context.known(),
         })
         self._period_sum_s, self._period_count = 0.0, 0
-        status = diagnostic_status(f"{self.get_name()}: traction controller", level, message, values)
+        status = diagnostic_status(f"{self.get_name()}: traction controller",
+                                   *self.inputs.annotate(level, message, values))
         self._diagnostics_pub.publish(diagnostic_array([status], self.get_clock().now()))
 
 
