@@ -55,7 +55,7 @@ MAX_CLOCK_STEP_S = 5.0
 #: No ``/clock`` for this long (steady clock) while on sim time: the clock is reported stopped, s.
 CLOCK_TIMEOUT_S = 1.0
 #: A clock jump is reported (ERROR) for this long after it, s (steady clock).
-CLOCK_FAULT_HOLD_S = 5.0
+CLOCK_FAULT_HOLD_S = 2.0
 #: Least interval between two log lines about refused messages of one topic, s.
 LOG_THROTTLE_S = 2.0
 

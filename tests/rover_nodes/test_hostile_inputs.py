@@ -317,3 +317,28 @@ def test_fuzz_every_input_topic(ros, stack):
     handled = time.monotonic()
     assert feeder.spin_until(lambda: feeder.healthy() and feeder.fresh(handled), 1.2), _report(feeder)
     _output_stamps_sound(feeder, ros)
+
+
+@pytest.mark.parametrize("change", ["stops", "jumps back", "jumps forward"])
+def test_clock_faults_are_reported_and_recovered_from(ros, stack, change):
+    feeder, iface = stack, ros.iface
+    if change == "stops":        # samples go on, /clock does not: STALE on the steady clock
+        clock_pub = feeder.pubs.pop(iface.CLOCK_TOPIC)
+        feeder.pubs[iface.CLOCK_TOPIC] = type("Muted", (), {"publish": lambda self, msg: None})()
+        expected, words = ("STALE",), "stopped"
+    else:
+        feeder.t_s += -50.0 if change == "jumps back" else 100.0
+        expected, words = ("ERROR", "STALE"), change.split()[1]
+    changed = time.monotonic()
+    for node in ("posture_estimator", "force_estimator", "traction_controller"):
+        assert feeder.spin_until(lambda: feeder.level(node) in expected and words in feeder.status[node][2]
+                                 and feeder.status[node][0] > changed, 3.0), (node, _report(feeder))
+    assert time.monotonic() - changed < 2.5
+    if change == "stops":
+        feeder.pubs[iface.CLOCK_TOPIC] = clock_pub
+    recovered = time.monotonic()
+    assert feeder.spin_until(lambda: feeder.healthy() and feeder.fresh(recovered), 5.0), _report(feeder)
+    since = time.monotonic()
+    assert feeder.spin_until(lambda: feeder.outputs_after(iface.WHEEL_CONTACT_TOPICS[0], since)
+                             and feeder.outputs_after(iface.POSTURE_TOPIC, since), 3.0), "estimates did not resume"
+    _alive(feeder)
