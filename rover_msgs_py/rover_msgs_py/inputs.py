@@ -3,13 +3,14 @@
 A node hands each message it receives to its :class:`InputGate` with a *reader* (a function of this module built
 on :mod:`rover_msgs_py.conversions`, which checks shapes, names and finiteness).  The gate checks, in order: the
 header's frame against the topic's ``frame`` (:data:`rover_msgs_py.interface.TOPIC_TABLE`); the stamp (not
-negative, not more than :data:`MAX_STAMP_LEAD_S` ahead of the node's clock, or of the wall clock while the node's
-clock reads zero, not earlier than the last stamp accepted on the topic unless that was more than
-:data:`STAMP_MEMORY_S` ago on the steady clock or the node's clock jumped back since); the reader; then every
-quantity read against the topic's plausible range (:class:`rover_msgs_py.interface.Limit`).  A refused message is
-counted per topic and per reason (:data:`REASONS`), logged (throttled), and never reaches the node, which keeps
-its last valid value: :meth:`InputGate.age_s` says how old that is, on the steady clock and on the node's clock
-(the larger), so it goes stale even when ``/clock`` stops.
+negative; not more than :data:`MAX_STAMP_LEAD_S` ahead of the node's clock, or of the wall clock while the node's
+clock reads zero or for latched data, the terrain, stamped when it was made; not earlier than the last stamp
+accepted on the topic unless that was more than :data:`STAMP_MEMORY_S` ago on the steady clock or the node's clock
+jumped since); the reader; then every quantity read against the topic's plausible range
+(:class:`rover_msgs_py.interface.Limit`).  A refused message is counted per topic and per reason
+(:data:`REASONS`), logged (throttled), and never reaches the node, which keeps its last valid value:
+:meth:`InputGate.age_s` says how old that is, on the steady clock and on the node's clock (the larger), so it goes
+stale even when ``/clock`` stops.
 
 The gate also stands between ``/clock`` and rclpy's time source (which raises on a negative time, and the
 exception would stop the node): a clock message that is malformed, negative or beyond the wall clock is refused
@@ -29,6 +30,7 @@ from typing import Any
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 
 from rover_msgs_py.conversions import (command_to_torques, joint_state_to_wheels, joint_values,
                                        odometry_to_arrays, pointcloud_to_terrain, pose_stamped_to_arrays,
@@ -191,6 +193,7 @@ class InputGate:
         self._counts: dict[tuple[str, str], int] = {}
         self._last: dict[str, Admitted] = {}
         self._last_refusal = ""
+        self._logged_ns: dict[str, int] = {}     # steady time of the last log line per topic
         self._clock_s: float | None = None       # the last /clock passed on, s
         self._clock_steady_ns: int | None = None
         self._clock_jump: tuple[str, int] | None = None    # (text, steady ns) of the last jump
@@ -239,7 +242,9 @@ class InputGate:
         frame = topic_spec(topic).frame
         if frame is not None and header.frame_id != frame:
             raise Refusal("frame", f"frame {header.frame_id!r}; frame {frame!r} is expected")
-        stamp_s = self._check_stamp(header.stamp, clock_ns)
+        # Latched data (the terrain) is stamped when it was made, maybe on another clock: the wall clock bounds it too.
+        latched = topic_spec(topic).qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        stamp_s = self._check_stamp(header.stamp, clock_ns, latched)
         last = self._last.get(topic)
         if (monotonic and last is not None and last.stamp_s is not None and stamp_s < last.stamp_s
                 and steady_ns - last.steady_ns <= STAMP_MEMORY_S * _NS_PER_S):
@@ -247,15 +252,16 @@ class InputGate:
                                              f"{last.stamp_s!r} s")
         return stamp_s
 
-    def _check_stamp(self, stamp: Any, clock_ns: int) -> float:
-        """Seconds of a stamp that is not negative, nor ahead of the reference clock by more than the lead."""
+    def _check_stamp(self, stamp: Any, clock_ns: int, wall: bool = False) -> float:
+        """Seconds of a stamp that is not negative, nor ahead of the reference clock by more than the lead (the
+        node's clock; the wall clock while that reads zero; the later of both if ``wall``)."""
         if stamp.sec < 0:
             raise Refusal("stamp_negative", f"stamp sec {stamp.sec} is negative")
         try:
             stamp_s = seconds_from_stamp(stamp)
         except MessageError as error:
             raise Refusal("malformed", str(error)) from None
-        reference_s = clock_ns / _NS_PER_S if clock_ns > 0 else time.time()
+        reference_s = clock_ns / _NS_PER_S if clock_ns > 0 and not wall else max(clock_ns / _NS_PER_S, time.time())
         if stamp_s > reference_s + MAX_STAMP_LEAD_S:
             raise Refusal("stamp_future", f"stamp {stamp_s!r} s is more than {MAX_STAMP_LEAD_S:g} s ahead of the "
                                           f"clock ({reference_s:.3f} s)")
@@ -266,8 +272,11 @@ class InputGate:
         key = (topic, refusal.reason)
         self._counts[key] = self._counts.get(key, 0) + 1
         self._last_refusal = f"{topic}: {refusal.reason}: {refusal}"
-        self._node.get_logger().warning(f"{label or f'refused a {topic} message'} ({refusal.reason}): {refusal}",
-                                        throttle_duration_sec=LOG_THROTTLE_S)
+        # Throttled per topic here: rclpy throttles per call site, and this one serves every topic.
+        now_ns = self._steady.now().nanoseconds
+        if now_ns - self._logged_ns.get(topic, -LOG_THROTTLE_S * _NS_PER_S) >= LOG_THROTTLE_S * _NS_PER_S:
+            self._logged_ns[topic] = now_ns
+            self._node.get_logger().warning(f"{label or f'refused a {topic} message'} ({refusal.reason}): {refusal}")
 
     @property
     def last_refusal(self) -> str:

@@ -150,6 +150,23 @@ def test_clock_guard_refuses_a_negative_clock_and_reports_jumps(ros, node):
     assert level == b"\x02" and message.endswith("fine") and values["a"] == 1 and values["clock_jumps"] == 2
 
 
+def test_latched_terrain_may_carry_a_wall_clock_stamp(ros, node):
+    import time
+
+    from rover_model.terrain import Terrain
+
+    n, gate = node(sim_time=True)
+    n._time_source._clock_sub.callback(ros.conv.clock_message(10.0))
+    cloud = ros.conv.terrain_to_pointcloud(Terrain(np.zeros((3, 3)), 0.1, (0.0, 0.0)), time.time())
+    assert gate.admit(ros.iface.TERRAIN_TOPIC, cloud, ros.inputs.read_terrain) is not None
+    joints = _joints(ros, time.time())       # a sample is on the node's clock: 1.8e9 s is far ahead of 10 s
+    assert gate.admit(ros.iface.JOINT_STATES_TOPIC, joints, ros.inputs.read_wheels) is None
+    cloud.header.stamp.sec = 2**31 - 1
+    assert gate.admit(ros.iface.TERRAIN_TOPIC, cloud, ros.inputs.read_terrain) is None
+    assert gate.counts() == {(ros.iface.JOINT_STATES_TOPIC, "stamp_future"): 1,
+                             (ros.iface.TERRAIN_TOPIC, "stamp_future"): 1}
+
+
 def test_clock_stopped_is_stale_on_the_steady_clock(ros, node, monkeypatch):
     n, gate = node(sim_time=True)
     n._time_source._clock_sub.callback(ros.conv.clock_message(1.0))
