@@ -10,6 +10,8 @@ at the boundary, so that nothing past it touches ROS.
   every node declares, describes and checks its parameters.
 * :mod:`rover_msgs_py.conversions` - pure functions between messages and arrays,
   validating what comes in.
+* :mod:`rover_msgs_py.inputs` - ``InputGate``, which every node's incoming messages pass: frames, stamps,
+  the conversions, the topic table's plausible ranges; refusals counted per topic and reason; the ``/clock`` guard.
 * :mod:`rover_msgs_py.errors` - :class:`MessageError`, raised for malformed messages.
 * :mod:`rover_msgs_py.node_runtime` - ``run_node``, which every node's ``main()``
   calls: discovery range, start-up errors, clean exit on SIGINT/SIGTERM.

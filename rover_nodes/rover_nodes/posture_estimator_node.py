@@ -41,7 +41,11 @@ it by about ``atan(a / g)``.  Measurements older than ``odom_timeout_s`` are not
 Diagnostics levels: ERROR while there is no terrain, no odometry yet, the newest odometry is invalid or older than
 ``odom_timeout_s``, the rover is off the map, or no posture touches the ground with six wheels; WARN when a
 disagreement exceeds its threshold or the newest ``/joint_states``, ``/imu`` or ``/terrain`` message was rejected
-(a rejected terrain leaves the previous one in use); OK otherwise.
+(a rejected message replaces nothing: the previous terrain, angles and acceleration stay in use); OK otherwise.
+Every message passes :class:`rover_msgs_py.inputs.InputGate` (frame, stamp, conversion, the plausible ranges of
+the topic table); refusals are counted per topic and reason (``rejected:<topic>:<reason>``, ``rejected_messages``,
+``last_rejected``); the ages are on the steady clock and the node's (the larger); a stopped or jumping ``/clock``
+makes the status STALE or ERROR.
 
 Parameters
 ----------
