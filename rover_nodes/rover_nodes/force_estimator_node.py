@@ -42,14 +42,17 @@ Levels: those of :mod:`rover_model.health` for each wheel and for the rover (wit
 ``stability_warn_margin`` and ``stability_error_margin``, and the angle between the pose's orientation and the
 solved posture's).
 
-Every incoming message passes :class:`rover_msgs_py.inputs.InputGate`: a refused one (frame, stamp, malformed,
-implausible) is counted in the rover status (``rejected_messages``, ``rejected:<topic>:<reason>``) and changes
-nothing: the last valid input is kept and ages (on the steady clock and the node's, the larger), so a dead
-simulator makes the inputs stale.  A stopped or jumping ``/clock`` raises the rover status to STALE or ERROR.
-Faults: no terrain, a pose off the map or without a posture, an input older than ``input_timeout_s``.  Each is logged (again every
-:data:`LOG_THROTTLE_S` while it lasts) and makes every status ERROR with the reason (the wheel keys and the rover's
-``stability_margin`` and ``power_w`` then read ``nan``, unknown; ``energy_j`` keeps its total); the node publishes zero wrenches
-and zero slip ratios once, stamped with its clock, deletes the rover markers, and keeps running.
+Every incoming message passes :class:`rover_msgs_py.inputs.InputGate` (frame, stamp, conversion, the plausible
+ranges of the topic table); a refused one is counted in the rover status (``rejected_messages``,
+``rejected:<topic>:<reason>``) and replaces nothing: the last valid input is kept and ages (on the steady clock and
+the node's, the larger), so a dead simulator makes the inputs stale; a refused terrain leaves the previous one in
+use.  A stopped or jumping ``/clock`` raises the rover status to STALE or ERROR.
+
+Faults: no terrain, a refused pose or joint state (until the next valid one), a pose off the map or without a
+posture, an input older than ``input_timeout_s``.  Each is logged (again every :data:`LOG_THROTTLE_S` while it
+lasts) and makes every status ERROR with the reason (the wheel keys and the rover's ``stability_margin`` and
+``power_w`` then read ``nan``, unknown; ``energy_j`` keeps its total, of valid efforts only); the node publishes zero
+wrenches and zero slip ratios once, stamped with its clock, deletes the rover markers, and keeps running.
 
 Parameters
 ----------

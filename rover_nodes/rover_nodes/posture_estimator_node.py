@@ -85,8 +85,9 @@ from rover_msgs_py.conversions import (diagnostic_array, diagnostic_status, post
                                        posture_to_pose_stamped)
 from rover_msgs_py.errors import MessageError
 from rover_msgs_py.inputs import InputGate, Refusal, read_imu, read_odometry, read_suspension, read_terrain
-from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_TOPIC, POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, SUSPENSION_JOINTS,
-                                     TERRAIN_TOPIC, create_publisher, create_subscription)
+from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, IMU_TOPIC, JOINT_STATES_TOPIC, ODOM_TOPIC,
+                                     POSTURE_JOINT_STATES_TOPIC, POSTURE_TOPIC, SUSPENSION_JOINTS, TERRAIN_TOPIC,
+                                     create_publisher, create_subscription)
 from rover_msgs_py.node_runtime import run_node
 from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 

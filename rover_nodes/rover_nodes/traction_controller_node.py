@@ -57,10 +57,10 @@ A watchdog on the steady clock (it keeps running when a simulator's ``/clock`` s
 above ``joint_states_timeout_s`` makes the node command zero torque (once on entering that state, then every
 :data:`ZERO_REPEAT_PERIOD_S`), reset the controller to zero torques, log a WARN and report ERROR
 ``joint_states stale`` on ``/diagnostics``.  The next valid sample restarts the controller from zero torques.
-Before any sample nothing is commanded.  Every message passes :class:`rover_msgs_py.inputs.InputGate`.  A sample it refuses (a wheel joint missing or
-listed twice, velocities not as many as names, a non-finite or implausible wheel velocity, a negative, future or
-backward stamp) gives no step and no command, a throttled WARN and a WARN status; if only such samples arrive,
-the watchdog zeroes the torques.  A refused ``/cmd_vel`` (non-finite, or beyond its plausible range) is ignored
+Before any sample nothing is commanded.  Every message passes :class:`rover_msgs_py.inputs.InputGate`.  A sample
+it refuses (a wheel joint missing or listed twice, velocities not as many as names, a non-finite or implausible
+wheel velocity, a negative or future stamp; a stamp that goes back is a restart, above) gives no step and no
+command, a throttled WARN and a WARN status; if only such samples arrive, the watchdog zeroes the torques.  A refused ``/cmd_vel`` (non-finite, or beyond its plausible range) is ignored
 the same way; the previous one stays in force.  Refusals are counted per topic and reason in the status
 (``rejected:<topic>:<reason>``); a stopped or jumping ``/clock`` raises it to STALE or ERROR.
 

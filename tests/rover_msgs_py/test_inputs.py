@@ -251,7 +251,8 @@ def test_fuzz_stamped_vectors(ros, node, values, sec, nanosec, frame):
     w.force.x, w.force.y, w.force.z, w.torque.y = v[:4]
     t, r = ros.iface, ros.inputs
     for topic, msg, reader in ((t.IMU_TOPIC, imu, r.read_imu), (t.ODOM_TOPIC, odom, r.read_odometry),
-                               (t.POSTURE_TOPIC, pose, r.read_pose), (t.WHEEL_CONTACT_TOPICS[0], wrench, r.read_contact)):
+                               (t.POSTURE_TOPIC, pose, r.read_pose),
+                               (t.WHEEL_CONTACT_TOPICS[0], wrench, r.read_contact)):
         _fuzz_one(ros, gate, topic, _stamp(msg, sec, nanosec), reader)
 
 
