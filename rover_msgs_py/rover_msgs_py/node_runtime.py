@@ -26,6 +26,9 @@ with what the rover's nodes add to it:
 * A node whose start-up parameters are invalid raises while it is built (a refused parameter value, a QoS
   override that names no policy: :data:`STARTUP_ERRORS`); the reason is printed on stderr as
   ``"<program>: <reason>"`` (no traceback) and the exit status is 1.
+* A bad ``/clock`` message (rclpy's time source raises on a negative time, which would end the spin) never reaches
+  the time source: every node's :class:`rover_msgs_py.inputs.InputGate` checks ``/clock`` before it, logs and
+  counts a refusal, and the node carries on.
 * SIGINT and SIGTERM are a clean exit (status 0).  rclpy's signal handler shuts the context down
   asynchronously; an executor that is building its wait set at that moment raises ``RCLError`` (a
   ``RuntimeError``) instead of ``ExternalShutdownException``.  That error is a clean exit too, but only once the
