@@ -57,18 +57,22 @@ from __future__ import annotations
 import enum
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import OffMapError, PostureError
 from rover_model.geometry import RoverGeometry
 from rover_model.terrain import Terrain
 
 __all__ = ["Posture", "PostureBatch", "PostureStatus", "solve_posture", "solve_posture_batch",
-           "WHEEL_NAMES", "rotation_matrix", "quaternion_xyzw"]
+           "WHEEL_NAMES", "SUSPENSION_NAMES", "rotation_matrix", "quaternion_xyzw"]
 
 WHEEL_NAMES = ("rear_right", "middle_right", "front_right", "rear_left", "middle_left", "front_left")
+#: Suspension joints in the order of ``Posture.suspension_angles_rad`` (the thesis's Theta1..Theta4): right rocker,
+#: right bogie, left rocker, left bogie; also the rover's ROS joint names.
+SUSPENSION_NAMES = ("rocker_right", "bogie_right", "rocker_left", "bogie_left")
 
 #: Half-range of the search of the front wheel about the middle wheel and of the rear wheel about the bogie
 #: pivot, measured from their flat-ground directions, rad.
@@ -221,6 +225,8 @@ class Posture:
 _BATCH_FIELDS = ("body_position_m", "roll_rad", "pitch_rad", "joint_angles_rad", "suspension_angles_rad",
                  "pivot_positions_m", "wheel_centers_m", "contact_points_m", "contact_normals", "ground_normals",
                  "contact_angles_rad", "contact_circle", "rotation", "residual_m", "iterations")
+# Every array of a PostureBatch with one row per pose.
+_POSE_ARRAYS = ("x_m", "y_m", "yaw_rad", *_BATCH_FIELDS, "status", "exact_fallback")
 
 
 @dataclass(frozen=True)
@@ -260,6 +266,24 @@ class PostureBatch:
     def ok(self) -> np.ndarray:
         """Boolean mask of the poses solved."""
         return self.status == PostureStatus.OK
+
+    def __getitem__(self, index):
+        """``batch[i]``: pose ``i``'s :class:`Posture` (as :meth:`posture`); ``batch[mask]``, ``batch[slice]``,
+        ``batch[indices]``: the :class:`PostureBatch` of those poses (boolean mask of shape (N,), slice, or 1-D
+        integer array), in that order."""
+        if isinstance(index, (int, np.integer)) and not isinstance(index, (bool, np.bool_)):
+            return self.posture(index)
+        if not isinstance(index, slice):
+            index = np.asarray(index)
+            if index.size == 0 and index.dtype != bool:
+                index = index.astype(np.intp)
+            if index.ndim != 1 or index.dtype.kind not in "biu":
+                raise TypeError(f"a PostureBatch is indexed by an integer, a slice, a boolean mask of shape "
+                                f"({len(self)},) or a 1-D integer array; got {index!r}")
+            if index.dtype == bool and index.shape != (len(self),):
+                raise IndexError(f"a boolean mask of a PostureBatch of {len(self)} poses must have shape "
+                                 f"({len(self)},); got {index.shape}")
+        return replace(self, **{name: getattr(self, name)[index] for name in _POSE_ARRAYS})
 
     def posture(self, index: int) -> Posture:
         """One pose's :class:`Posture`; raises :class:`PostureError` if that pose has no solution."""
@@ -856,8 +880,7 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
     if int(chunk_size) < 1:
         raise PostureError(f"chunk_size must be a whole number >= 1; got {chunk_size!r}")
     chunk_size = int(chunk_size)
-    if not (math.isfinite(tolerance_m) and tolerance_m > 0):
-        raise PostureError(f"tolerance_m must be a finite length > 0 m; got {tolerance_m!r}")
+    tolerance_m = validation.positive(tolerance_m, "tolerance_m", error=PostureError, unit="m")
     x, y, yaw = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x_m, y_m, yaw_rad)))
     x, y, yaw = (np.ascontiguousarray(v.ravel()) for v in (x, y, yaw))
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(yaw))):
@@ -920,8 +943,7 @@ def solve_posture(terrain: Terrain, geometry: RoverGeometry, x_m: float, y_m: fl
         If no posture touches the ground with all six wheels within the linkage's range.
     """
     for name, value in (("x_m", x_m), ("y_m", y_m), ("yaw_rad", yaw_rad)):
-        if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(float(value)):
-            raise PostureError(f"{name} must be a finite number; got {value!r}")
+        validation.real(value, name, error=PostureError)
     batch = solve_posture_batch(terrain, geometry, [x_m], [y_m], [yaw_rad], contact=contact,
                                 tolerance_m=tolerance_m, max_iterations=max_iterations)
     status = PostureStatus(int(batch.status[0]))

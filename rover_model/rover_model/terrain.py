@@ -94,18 +94,20 @@ import hashlib
 import math
 import os
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import OffMapError, RoverModelError, TerrainError
 
 __all__ = [
     "DEFAULT_SPACING_M",
     "LAB_WHEEL_DIAMETER_M",
     "MarsPlatformLayout",
+    "StepThenSlopeLayout",
     "Terrain",
     "ditch",
     "flat",
@@ -130,6 +132,10 @@ _INCH_M = 0.0254
 # A coordinate counts as lying on a grid line when it is within this fraction of
 # a spacing of it.
 _GRID_TOL = 1e-6
+# The argument checks, raising TerrainError.
+_as_float = partial(validation.real, error=TerrainError)
+_positive = partial(validation.positive, error=TerrainError)
+_non_negative = partial(validation.non_negative, error=TerrainError)
 # Points per block in the height evaluation: small enough for the temporaries
 # to stay in cache, large enough to amortise the per-block overhead.
 _CHUNK = 32768
@@ -182,9 +188,7 @@ class Terrain:
 
     def __post_init__(self) -> None:
         heights = _validated_heights(self.heights_m)
-        spacing = _as_float(self.spacing_m, "spacing_m", TerrainError)
-        if not spacing > 0.0:
-            raise TerrainError(f"spacing_m must be a finite length > 0 m; got {self.spacing_m!r}.")
+        spacing = _positive(self.spacing_m, "spacing_m", unit="m")
         origin = _validated_origin(self.origin_m)
         if not isinstance(self.name, str):
             raise TerrainError(f"name must be a str; got {type(self.name).__name__}.")
@@ -618,19 +622,6 @@ def _flat_coordinates(x_m: Any, y_m: Any) -> tuple[np.ndarray, np.ndarray, tuple
     return x.reshape(-1), y.reshape(-1), x.shape
 
 
-def _as_float(value: Any, what: str, error: type[Exception] = TerrainError) -> float:
-    """Convert a scalar to a finite float or raise ``error`` naming ``what``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{what} must be a finite real number; got the boolean {value!r}.")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise error(f"{what} must be a finite real number; got {value!r}.") from None
-    if not math.isfinite(out):
-        raise error(f"{what} must be a finite real number; got {value!r}.")
-    return out
-
-
 def _validated_heights(heights: Any) -> np.ndarray:
     arr = np.asarray(heights)
     if arr.dtype.kind not in "iuf":
@@ -666,20 +657,6 @@ def _validated_origin(origin: Any) -> tuple[float, float]:
     if len(values) != 2:
         raise TerrainError(f"origin_m must be a pair (x, y) of finite metres; got {origin!r}.")
     return (_as_float(values[0], "origin_m[0]"), _as_float(values[1], "origin_m[1]"))
-
-
-def _positive(value: Any, what: str) -> float:
-    out = _as_float(value, what)
-    if out <= 0.0:
-        raise TerrainError(f"{what} must be > 0; got {value!r}.")
-    return out
-
-
-def _non_negative(value: Any, what: str) -> float:
-    out = _as_float(value, what)
-    if out < 0.0:
-        raise TerrainError(f"{what} must be >= 0; got {value!r}.")
-    return out
 
 
 def _cells(extent_m: float, spacing_m: float) -> int:
@@ -957,14 +934,51 @@ def ditch(
     return Terrain(heights, h, grid.origin_m, name=name)
 
 
+@dataclass(frozen=True)
+class StepThenSlopeLayout:
+    """Dimensions of :func:`step_then_slope`; the defaults are the course of thesis figures 4-12 and 5-7.
+
+    Along ``x`` from the map's west edge: a flat approach of ``approach_length_m`` (room for the 0.36 m
+    laboratory rover), a step up of ``step_height_m`` (3 in, section 4.4.2), a landing of ``landing_length_m``
+    (shorter than the rear-to-front wheel base, so the rear wheel can be on the step while the two others are on
+    the slope, as section 5.3.2.2 has it fail), a slope of ``slope_angle_rad`` (20 deg, 4.4.2) rising
+    ``slope_rise_m``, and a top plateau of ``plateau_length_m``.  Metres and radians.
+    """
+
+    step_height_m: float = 3.0 * _INCH_M
+    approach_length_m: float = 0.6
+    landing_length_m: float = 0.15
+    slope_angle_rad: float = math.radians(20.0)
+    slope_rise_m: float = 0.15
+    plateau_length_m: float = 0.5
+
+    @property
+    def slope_foot_m(self) -> float:
+        """Distance of the slope's foot from the map's west edge, metres."""
+        return self.approach_length_m + self.landing_length_m
+
+    @property
+    def crest_m(self) -> float:
+        """Distance of the slope's crest from the map's west edge, metres."""
+        return self.approach_length_m + self.landing_length_m + self.slope_rise_m / math.tan(self.slope_angle_rad)
+
+    @property
+    def length_m(self) -> float:
+        """Length of the course (west edge to the plateau's end, before rounding to the grid), metres."""
+        return self.crest_m + self.plateau_length_m
+
+
+_STEP_THEN_SLOPE = StepThenSlopeLayout()
+
+
 def step_then_slope(
     *,
-    step_height_m: float = 3.0 * _INCH_M,
-    approach_length_m: float = 0.6,
-    landing_length_m: float = 0.15,
-    slope_angle_rad: float = math.radians(20.0),
-    slope_rise_m: float = 0.15,
-    plateau_length_m: float = 0.5,
+    step_height_m: float = _STEP_THEN_SLOPE.step_height_m,
+    approach_length_m: float = _STEP_THEN_SLOPE.approach_length_m,
+    landing_length_m: float = _STEP_THEN_SLOPE.landing_length_m,
+    slope_angle_rad: float = _STEP_THEN_SLOPE.slope_angle_rad,
+    slope_rise_m: float = _STEP_THEN_SLOPE.slope_rise_m,
+    plateau_length_m: float = _STEP_THEN_SLOPE.plateau_length_m,
     width_m: float = DEFAULT_WIDTH_M,
     spacing_m: float = DEFAULT_SPACING_M,
     origin_m: tuple[float, float] = (0.0, 0.0),
@@ -975,7 +989,8 @@ def step_then_slope(
     words of section 5.3.2.2 ("the rover must climb a step, followed by a
     slope"; it fails "when the front two wheels are on the slope and the rear
     wheel is on the step") with the 3 in step and the 20 deg slope of section
-    4.4.2.  Along ``x``, from the map's west edge ``x0``:
+    4.4.2; the defaults are :class:`StepThenSlopeLayout`'s.  Along ``x``, from
+    the map's west edge ``x0``:
 
     * flat approach at 0 over ``[x0, x0 + approach_length_m]``;
     * a step up of ``step_height_m`` whose edge is the grid line
@@ -996,20 +1011,18 @@ def step_then_slope(
     Parameters
     ----------
     step_height_m : float, optional
-        Rise of the step, metres, >= 0.  Default 0.0762 m (3 in).
+        Rise of the step, metres, >= 0.
     approach_length_m : float, optional
         Flat ground before the step edge, metres; a whole number (>= 1) of
-        spacings.  Default 0.6 m (room for the 0.36 m laboratory rover).
+        spacings.
     landing_length_m : float, optional
-        Flat top of the step before the slope, metres, >= 0.  Default 0.15 m,
-        shorter than the rear-to-front wheel base so the rear wheel can be on
-        the step while the two others are on the slope.
+        Flat top of the step before the slope, metres, >= 0.
     slope_angle_rad : float, optional
-        Inclination of the slope, radians, in ``(0, pi/2)``.  Default 20 deg.
+        Inclination of the slope, radians, in ``(0, pi/2)``.
     slope_rise_m : float, optional
-        Height gained along the slope, metres, >= 0.  Default 0.15 m.
+        Height gained along the slope, metres, >= 0.
     plateau_length_m : float, optional
-        Length of the top plateau, metres, > 0.  Default 0.5 m.
+        Length of the top plateau, metres, > 0.
     width_m : float, optional
         Map extent along ``y``, metres.  Default 1.0 m.
     spacing_m : float, optional
@@ -1362,7 +1375,7 @@ def _read_npz(path: Path):
                     "spacing_m, origin_m and optionally name."
                 )
             heights = _float_grid(data["heights_m"], path)
-            spacing = _as_float(np.asarray(data["spacing_m"]).reshape(-1)[0], "spacing_m in the file")
+            spacing = _as_float(np.asarray(data["spacing_m"]).reshape(-1)[0], "spacing_m in the file", text=True)
             origin = None
             if "origin_m" in keys:
                 o = np.asarray(data["origin_m"], dtype=np.float64).reshape(-1)
@@ -1420,11 +1433,11 @@ def _read_csv(path: Path):
                         "'# spacing_m=<m> origin_x_m=<m> origin_y_m=<m>'."
                     )
                 if key == "spacing_m":
-                    spacing = _as_float(value, f"spacing_m in {str(path)!r}")
+                    spacing = _as_float(value, f"spacing_m in {str(path)!r}", text=True)
                 elif key == "origin_x_m":
-                    origin_x = _as_float(value, f"origin_x_m in {str(path)!r}")
+                    origin_x = _as_float(value, f"origin_x_m in {str(path)!r}", text=True)
                 elif key == "origin_y_m":
-                    origin_y = _as_float(value, f"origin_y_m in {str(path)!r}")
+                    origin_y = _as_float(value, f"origin_y_m in {str(path)!r}", text=True)
                 else:
                     raise TerrainError(
                         f"{str(path)!r} line {line_no}: unknown header key {key!r}; allowed are spacing_m, "
@@ -1494,7 +1507,7 @@ def _read_yaml(path: Path):
         heights = heights.reshape(len(values), -1) if values else np.zeros((0, 0))
     spacing = None
     if doc.get("spacing_m") is not None:
-        spacing = _as_float(doc["spacing_m"], f"spacing_m in {str(path)!r}")
+        spacing = _as_float(doc["spacing_m"], f"spacing_m in {str(path)!r}", text=True)
     origin = None
     if doc.get("origin_m") is not None:
         origin = _validated_origin(doc["origin_m"])

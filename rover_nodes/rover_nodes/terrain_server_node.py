@@ -1,7 +1,7 @@
 """``terrain_server``: publish the terrain map on ``/terrain`` and its status on ``/diagnostics``.
 
-The node loads a terrain (a named course of :mod:`rover_model.terrain`, sized for
-the laboratory rover as ``posture_demo`` sizes it, or a terrain file), publishes
+The node loads a terrain (a named course of :mod:`rover_model.courses`, sized for
+the laboratory rover, or a terrain file), publishes
 it once as an organized ``sensor_msgs/PointCloud2`` with the latched
 ``TERRAIN_QOS`` (transient local: a subscriber that joins later still gets it),
 and publishes it again whenever a terrain parameter is set.  Once a second it
@@ -36,33 +36,32 @@ set, discovery is kept to this machine (``LOCALHOST``).
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import InvalidParameterValueException
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import PointCloud2
 
 from rover_model import terrain as terrain_mod
+from rover_model import validation
+from rover_model.courses import COURSE_NAMES, course
 from rover_model.errors import RoverModelError
 from rover_model.geometry import preset
 from rover_model.terrain import Terrain
 from rover_msgs_py.conversions import diagnostic_array, diagnostic_status, terrain_to_pointcloud
 from rover_msgs_py.errors import MessageError
-from rover_msgs_py.interface import (DIAGNOSTICS_TOPIC, MAP_FRAME, RELIABLE_QOS, TERRAIN_QOS,
-                                     TERRAIN_TOPIC)
+from rover_msgs_py.inputs import InputGate
+from rover_msgs_py.interface import DIAGNOSTICS_TOPIC, MAP_FRAME, TERRAIN_TOPIC, create_publisher
 from rover_msgs_py.node_runtime import run_node
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 
 __all__ = ["NAMED_TERRAINS", "MAX_TERRAIN_POINTS", "SPACING_MIN_M", "SPACING_MAX_M", "DIAGNOSTICS_PERIOD_S",
-           "named_terrain", "load_terrain", "TerrainServer", "main"]
+           "named_terrain", "load_terrain", "PARAMETERS", "TerrainServer", "main"]
 
-#: Terrains known by name; each is sized for the laboratory rover (``preset("fsrl")``) as in ``posture_demo``.
-NAMED_TERRAINS = ("step_then_slope", "flat", "slope", "side_slope", "step", "ditch", "mars", "rough")
+#: Terrains known by name: the courses of :mod:`rover_model.courses`, each sized for the laboratory rover.
+NAMED_TERRAINS = COURSE_NAMES
 #: Largest terrain published, in grid points (12 bytes each in the cloud: 24 MB).
 MAX_TERRAIN_POINTS = 2_000_000
 #: ``spacing_m`` must be greater than this, metres.
@@ -75,33 +74,8 @@ DIAGNOSTICS_PERIOD_S = 1.0
 _TERRAIN_PARAMETERS = ("terrain", "spacing_m", "seed")
 _SEED_MAX = 2**31 - 1
 
-# Feature sizes of the named terrains, from the laboratory rover (as rover_model.demo.build_terrain).
+# The rover the named terrains are sized for.
 _LAB = preset("fsrl")
-_WHEEL_RADIUS_M = _LAB.wheel_radius_m
-_MAP_WIDTH_M = max(1.0, 4.0 * _LAB.track_width_m)
-_STEP_THEN_SLOPE_LENGTH_M = 0.6 + 0.15 + 0.15 / math.tan(math.radians(20.0)) + 0.5
-_MARS_LAYOUT = terrain_mod.MarsPlatformLayout()
-#: Map extent (length along x, width along y) of each named terrain, metres, for the size check.
-_EXTENTS_M = {
-    "step_then_slope": (_STEP_THEN_SLOPE_LENGTH_M, _MAP_WIDTH_M),
-    "flat": (3.0, _MAP_WIDTH_M),
-    "slope": (3.0, _MAP_WIDTH_M),
-    "side_slope": (3.0, _MAP_WIDTH_M),
-    "step": (2.5, _MAP_WIDTH_M),
-    "ditch": (2.5, _MAP_WIDTH_M),
-    "mars": (_MARS_LAYOUT.length_m, _MARS_LAYOUT.width_m),
-    "rough": (3.0, _MAP_WIDTH_M),
-}
-
-
-def _grid_points(length_m: float, width_m: float, spacing_m: float) -> int:
-    """Number of grid points of a map covering ``length_m`` x ``width_m`` at ``spacing_m`` (upper bound)."""
-    return (math.ceil(length_m / spacing_m) + 1) * (math.ceil(width_m / spacing_m) + 1)
-
-
-def _on_grid(length_m: float, spacing_m: float) -> float:
-    """``length_m`` rounded to a whole number (>= 1) of spacings, metres."""
-    return max(1, round(length_m / spacing_m)) * spacing_m
 
 
 def _check_size(points: int, what: str, spacing_m: float) -> None:
@@ -117,12 +91,8 @@ def named_terrain(name: str, spacing_m: float, seed: int = 0) -> Terrain:
     Parameters
     ----------
     name : str
-        One of :data:`NAMED_TERRAINS`.  The courses are those of ``posture_demo`` for the laboratory rover
-        (map width ``max(1 m, 4 x track width)``): ``step_then_slope`` (thesis figures 4-12 / 5-7), ``flat``
-        (3 m), ``slope`` (18 deg up along x), ``side_slope`` (15 deg up along y), ``step`` (1.2 wheel radii
-        high at x = 1 m), ``ditch`` (4/3 wheel radius deep, one wheel diameter wide at x = 1.2 m), ``mars``
-        (the 10 ft x 8 ft platform of section 5.2.2) and ``rough`` (rms 0.2 wheel radius, correlation 4 wheel
-        radii).  Feature positions are rounded to the grid.
+        One of :data:`NAMED_TERRAINS`: the course of :data:`rover_model.courses.COURSES` for the laboratory rover
+        (``preset("fsrl")``), the map ``posture_demo`` and the tasks of that name drive on at their spacing.
     spacing_m : float
         Grid spacing, metres, in (SPACING_MIN_M, SPACING_MAX_M].
     seed : int, optional
@@ -142,28 +112,9 @@ def named_terrain(name: str, spacing_m: float, seed: int = 0) -> Terrain:
         raise RoverModelError(f"unknown terrain {name!r}; the named terrains are {', '.join(NAMED_TERRAINS)}, "
                               "anything else must be the path of an existing terrain file.")
     h = _spacing(spacing_m)
-    length, width = _EXTENTS_M[name]
-    _check_size(_grid_points(length, width, h), f"terrain {name!r}", h)
-    r = _WHEEL_RADIUS_M
-    if name == "step_then_slope":
-        return terrain_mod.step_then_slope(approach_length_m=_on_grid(0.6, h), width_m=width, spacing_m=h)
-    if name == "flat":
-        return terrain_mod.flat(length, width, spacing_m=h)
-    if name == "slope":
-        return terrain_mod.slope(math.radians(18.0), length_m=length, width_m=width, spacing_m=h)
-    if name == "side_slope":
-        return terrain_mod.slope(math.radians(15.0), azimuth_rad=math.pi / 2, length_m=length, width_m=width,
-                                 spacing_m=h)
-    if name == "step":
-        return terrain_mod.step(1.2 * r, x_step_m=_on_grid(1.0, h), length_m=length, width_m=width, spacing_m=h)
-    if name == "ditch":
-        floor = _on_grid(2.0 * r, h)
-        return terrain_mod.ditch(4.0 * r / 3.0, floor, x_center_m=_on_grid(1.2 - floor / 2.0, h) + floor / 2.0,
-                                 length_m=length, width_m=width, spacing_m=h)
-    if name == "mars":
-        return terrain_mod.mars_platform(spacing_m=h)
-    return terrain_mod.random_rough(rms_height_m=r / 5.0, correlation_length_m=4.0 * r, seed=_seed(seed),
-                                    length_m=length, width_m=width, spacing_m=h)
+    chosen = course(name)
+    _check_size(chosen.grid_points(_LAB, h), f"terrain {name!r}", h)
+    return chosen.terrain(_LAB, h, _seed(seed))
 
 
 def load_terrain(source: str, spacing_m: float, seed: int = 0) -> Terrain:
@@ -206,17 +157,11 @@ def load_terrain(source: str, spacing_m: float, seed: int = 0) -> Terrain:
 
 
 def _spacing(spacing_m: float) -> float:
-    h = float(spacing_m)
-    if not (math.isfinite(h) and SPACING_MIN_M < h <= SPACING_MAX_M):
-        raise RoverModelError(
-            f"spacing_m must be a grid spacing in ({SPACING_MIN_M}, {SPACING_MAX_M}] m; got {spacing_m!r}.")
-    return h
+    return validation.bounded(spacing_m, "spacing_m", low=SPACING_MIN_M, high=SPACING_MAX_M, low_open=True, unit="m")
 
 
 def _seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= _SEED_MAX:
-        raise RoverModelError(f"seed must be an integer in 0..{_SEED_MAX}; got {seed!r}.")
-    return seed
+    return validation.integer(seed, "seed", low=0, high=_SEED_MAX)
 
 
 def _existing_file(source: str) -> Path:
@@ -231,11 +176,36 @@ def _existing_file(source: str) -> Path:
     return path
 
 
+def _terrain_source(value: str) -> None:
+    """Raise RoverModelError unless ``value`` is a named terrain or an existing file."""
+    if value not in NAMED_TERRAINS:
+        _existing_file(value)
+
+
+def _frame_name(value: str) -> None:
+    if not value.strip():
+        raise RoverModelError("frame_id must be a non-empty frame name.")
+
+
+#: The node's parameters.
+PARAMETERS = ParameterTable([
+    ParameterSpec("terrain", "step_then_slope",
+                  "named terrain (" + ", ".join(NAMED_TERRAINS) + ") or terrain file path (.npz .npy .csv .yaml); "
+                  "setting it reloads and republishes the terrain", check=_terrain_source),
+    ParameterSpec("spacing_m", terrain_mod.DEFAULT_SPACING_M, "grid spacing of named terrains and of files without "
+                  "one", unit="m", range=(SPACING_MIN_M, SPACING_MAX_M), low_exclusive=True),
+    ParameterSpec("seed", 0, "seed of the rough terrain", range=(0, _SEED_MAX)),
+    ParameterSpec("frame_id", MAP_FRAME, "frame of the terrain cloud (fixed world frame, REP 105)", read_only=True,
+                  check=_frame_name),
+])
+
+
 class TerrainServer(Node):
     """Publishes the terrain (latched) on ``/terrain`` and its status on ``/diagnostics``."""
 
     def __init__(self, node_name: str = "terrain_server", **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        self._inputs = InputGate(self)            # the node's only input is /clock, on sim time
         self._terrain: Terrain | None = None      # the terrain published last
         self._source: str = ""                    # the ``terrain`` value it came from
         self._pending: Terrain | None = None      # built by the validation, adopted once the values are set
@@ -246,24 +216,12 @@ class TerrainServer(Node):
         # Registered before declaring, so that launch-time values are validated too.
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.declare_parameter("terrain", "step_then_slope", ParameterDescriptor(
-            description="named terrain (" + ", ".join(NAMED_TERRAINS) + ") or terrain file path "
-                        "(.npz .npy .csv .yaml); setting it reloads and republishes the terrain"))
-        self.declare_parameter("spacing_m", terrain_mod.DEFAULT_SPACING_M, ParameterDescriptor(
-            description=f"grid spacing of named terrains and of files without one, m, in "
-                        f"({SPACING_MIN_M}, {SPACING_MAX_M}]",
-            floating_point_range=[FloatingPointRange(from_value=SPACING_MIN_M, to_value=SPACING_MAX_M,
-                                                     step=0.0)]))
-        self.declare_parameter("seed", 0, ParameterDescriptor(
-            description="seed of the rough terrain (non-negative integer)",
-            integer_range=[IntegerRange(from_value=0, to_value=_SEED_MAX, step=1)]))
-        self.declare_parameter("frame_id", MAP_FRAME, ParameterDescriptor(
-            description="frame of the terrain cloud (fixed world frame, REP 105)", read_only=True))
+        PARAMETERS.declare(self)
         self._declared = True
         self._frame_id = self.get_parameter("frame_id").value
 
-        self._terrain_pub = self.create_publisher(PointCloud2, TERRAIN_TOPIC, TERRAIN_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_QOS)
+        self._terrain_pub = create_publisher(self, TERRAIN_TOPIC)
+        self._diagnostics_pub = create_publisher(self, DIAGNOSTICS_TOPIC)
         values = self._values()
         try:
             self._adopt(load_terrain(values["terrain"], values["spacing_m"], values["seed"]), values["terrain"])
@@ -276,31 +234,19 @@ class TerrainServer(Node):
     # ------------------------------------------------------------------------------------------ parameters
     def _values(self, parameters: list[Parameter] = ()) -> dict:
         """The terrain parameters as they would be after setting ``parameters``."""
-        values = {name: self.get_parameter(name).value for name in _TERRAIN_PARAMETERS
-                  if self.has_parameter(name)}
-        values.update({p.name: p.value for p in parameters if p.name in _TERRAIN_PARAMETERS})
-        return values
+        return PARAMETERS.values(self, parameters)
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse values that cannot give a terrain; build the new terrain before accepting."""
         self._pending = None
-        try:
-            for p in parameters:
-                if p.name == "terrain":
-                    if p.value not in NAMED_TERRAINS:
-                        _existing_file(p.value)
-                elif p.name == "spacing_m":
-                    _spacing(p.value)
-                elif p.name == "seed":
-                    _seed(p.value)
-                elif p.name == "frame_id" and not str(p.value).strip():
-                    raise RoverModelError("frame_id must be a non-empty frame name.")
-            if self._declared and any(p.name in _TERRAIN_PARAMETERS for p in parameters):
-                values = self._values(parameters)
+        reason = PARAMETERS.refusal(parameters)
+        if not reason and self._declared and PARAMETERS.changed(parameters) & set(_TERRAIN_PARAMETERS):
+            values = self._values(parameters)
+            try:
                 self._pending = load_terrain(values["terrain"], values["spacing_m"], values["seed"])
-        except (RoverModelError, MessageError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+            except (RoverModelError, MessageError) as error:
+                reason = str(error)
+        return SetParametersResult(successful=not reason, reason=reason)
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
         """Publish the terrain built by the validation once its parameters are set."""
@@ -324,24 +270,24 @@ class TerrainServer(Node):
         name = f"{self.get_name()}: terrain"
         t = self._terrain
         if t is None:
-            status = diagnostic_status(name, DiagnosticStatus.ERROR, f"no terrain: {self._error}",
-                                       {"source": self.get_parameter("terrain").value, "frame_id": self._frame_id,
-                                        "published": self._published})
+            status = (DiagnosticStatus.ERROR, f"no terrain: {self._error}",
+                      {"source": self.get_parameter("terrain").value, "frame_id": self._frame_id,
+                       "published": self._published})
         else:
             n_rows, n_cols = t.shape
             heights = t.heights_m
-            status = diagnostic_status(name, DiagnosticStatus.OK, f"publishing {t.name}", {
+            status = (DiagnosticStatus.OK, f"publishing {t.name}", {
                 "source": self._source, "name": t.name, "rows": n_rows, "cols": n_cols,
                 "spacing_m": t.spacing_m, "x_min_m": t.x_min_m, "x_max_m": t.x_max_m,
                 "y_min_m": t.y_min_m, "y_max_m": t.y_max_m, "z_min_m": float(heights.min()),
                 "z_max_m": float(heights.max()), "frame_id": self._frame_id, "published": self._published})
+        status = diagnostic_status(name, *self._inputs.annotate(*status))
         self._diagnostics_pub.publish(diagnostic_array([status], self.get_clock().now()))
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit status (0, or 1 for an invalid parameter)."""
-    return run_node(TerrainServer, "terrain_server", args=args,
-                    startup_errors=(InvalidParameterValueException,))
+    return run_node(TerrainServer, "terrain_server", args=args)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,9 @@ Examples
 --------
 ``rover-eval`` (both thesis tasks, fuzzy and PI, 200 trials each),
 ``rover-eval --task slope18 --controller fuzzy pi off --trials 50 --json out.json --plot-dir plots``,
-``rover-eval --task custom --custom-slope-deg 20 --custom-step-height-m 0.05 --custom-mu-static 0.5 --jobs 2``.
+``rover-eval --task custom --custom-slope-deg 20 --custom-step-height-m 0.05 --custom-mu-static 0.5 --jobs 2``,
+``rover-eval --plant mujoco --task slope18_verge --trials 20`` (the dynamic plant,
+:mod:`rover_traction.plants`).
 """
 
 from __future__ import annotations
@@ -40,10 +42,12 @@ from typing import Any
 
 import numpy as np
 
+from rover_model import validation
 from rover_model.errors import GeometryError, RoverModelError
 from rover_model.geometry import PRESETS, RoverGeometry, load_geometry
 from rover_model.kinematics import WHEEL_NAMES
-from rover_traction.controller import CONTROLLER_NAMES, make_controller
+from rover_traction.plants import DEFAULT_PLANT, PLANT_NAMES, PLANTS, plant_factory
+from rover_traction.registry import CONTROLLER_NAMES, make_controller
 from rover_traction.simulation import TASK_NAMES, Outcome, Randomisation, SensorParams, Task, make_task, simulate
 
 __all__ = [
@@ -87,14 +91,6 @@ class EvaluationError(RoverModelError):
 
 # --- statistics ---------------------------------------------------------------
 
-def _check_count(value: Any, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise EvaluationError(f"{what} must be an integer count, got {value!r}")
-    if value < 0:
-        raise EvaluationError(f"{what} must be >= 0, got {value}")
-    return int(value)
-
-
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion.
 
@@ -129,16 +125,14 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         If a count is not a non-negative integer, ``n`` is 0, ``successes > n``
         or ``confidence`` is not strictly between 0 and 1.
     """
-    successes = _check_count(successes, "successes")
-    n = _check_count(n, "n")
+    successes = validation.integer(successes, "successes", low=0, error=EvaluationError)
+    n = validation.integer(n, "n", low=0, error=EvaluationError)
     if n == 0:
         raise EvaluationError("the Wilson interval needs n >= 1 trials, got n = 0")
     if successes > n:
         raise EvaluationError(f"successes must be <= n, got {successes} successes in {n} trials")
-    if isinstance(confidence, bool) or not isinstance(confidence, (int, float, np.integer, np.floating)):
-        raise EvaluationError(f"confidence must be a real number in (0, 1), got {confidence!r}")
-    if not (math.isfinite(confidence) and 0.0 < confidence < 1.0):
-        raise EvaluationError(f"confidence must be strictly between 0 and 1, got {confidence!r}")
+    confidence = validation.bounded(confidence, "confidence", low=0, high=1, low_open=True, high_open=True,
+                                    error=EvaluationError)
     z = statistics.NormalDist().inv_cdf(0.5 + confidence / 2.0)
     p = successes / n
     z2n = z * z / n
@@ -613,7 +607,7 @@ class EvaluationJob:
     task : Task
         The task (built by :func:`rover_traction.simulation.make_task`).
     controller : str
-        Controller name, one of :data:`rover_traction.controller.CONTROLLER_NAMES`
+        Controller name, one of :data:`rover_traction.registry.CONTROLLER_NAMES`
         (default parameters).
     n_trials : int
         Number of randomised trials.
@@ -627,6 +621,8 @@ class EvaluationJob:
         Record trial 0 for a plot.
     show_progress : bool
         Write progress lines to stderr.
+    plant : str
+        The plant, one of :data:`rover_traction.plants.PLANT_NAMES`.
     """
 
     task: Task
@@ -637,6 +633,7 @@ class EvaluationJob:
     randomisation: Randomisation
     trace: bool = False
     show_progress: bool = True
+    plant: str = DEFAULT_PLANT
 
     @property
     def label(self) -> str:
@@ -720,6 +717,7 @@ def run_job(job: EvaluationJob) -> JobResult:
     result = simulate(
         job.task, controller, n_trials=job.n_trials, seed=job.seed, control_rate_hz=job.control_rate_hz,
         sensors=SensorParams(), randomisation=job.randomisation, trace=job.trace, progress=progress,
+        plant=plant_factory(job.plant),
     )
     elapsed = time.perf_counter() - start
     if progress.last_decile < 10:
@@ -738,45 +736,11 @@ def run_job(job: EvaluationJob) -> JobResult:
 
 # --- command line -------------------------------------------------------------
 
-def _whole_number(minimum: int):
-    """An argparse type: a whole number >= ``minimum``."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {value}")
-        return value
-    return parse
-
-
-_positive_int = _whole_number(1)
-_seed = _whole_number(0)
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _finite(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = _finite(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
+_positive_int = validation.argument(int, low=1)
+_seed = validation.argument(int, low=0)
+_finite = validation.argument(float)
+_positive = validation.argument(float, low=0, low_open=True)
+_non_negative = validation.argument(float, low=0)
 
 
 #: ``--custom-*`` option destinations and the :class:`Task` fields they set.
@@ -799,6 +763,8 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"tasks to run: {', '.join(tasks)}")
     p.add_argument("--controller", nargs="+", choices=CONTROLLER_NAMES, default=list(DEFAULT_CONTROLLERS),
                    metavar="CONTROLLER", help=f"controllers to compare: {', '.join(CONTROLLER_NAMES)}")
+    p.add_argument("--plant", choices=PLANT_NAMES, default=DEFAULT_PLANT,
+                   help="the rover the controllers drive: " + "; ".join(f"{e.name}, {e.summary}" for e in PLANTS))
     p.add_argument("--trials", type=_positive_int, default=200, help="randomised trials per task and controller")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the random draws (the same for every combination)")
@@ -895,10 +861,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None] = print) -> tuple[E
     jobs = [
         EvaluationJob(task=task, controller=controller, n_trials=args.trials, seed=args.seed,
                       control_rate_hz=args.control_rate_hz, randomisation=randomisation,
-                      trace=args.plot_dir is not None, show_progress=not args.quiet)
+                      trace=args.plot_dir is not None, show_progress=not args.quiet, plant=args.plant)
         for task in tasks for controller in dict.fromkeys(args.controller)
     ]
-    say(f"{PROG}: {geometry.name} rover, {len(tasks)} task(s) x {len(jobs) // len(tasks)} controller(s), "
+    say(f"{PROG}: {geometry.name} rover on the {args.plant} plant, {len(tasks)} task(s) x {len(jobs) // len(tasks)} controller(s), "
         f"{args.trials} trials each, seed {args.seed}, control at {args.control_rate_hz:g} Hz, "
         f"{min(args.jobs, len(jobs))} worker(s)")
     results = _run_jobs(jobs, args.jobs)
@@ -915,7 +881,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None] = print) -> tuple[E
             say(f"  wrote {path}")
     if args.json is not None:
         settings = {
-            "geometry": geometry.name, "trials": args.trials, "seed": args.seed,
+            "geometry": geometry.name, "plant": args.plant, "trials": args.trials, "seed": args.seed,
             "control_rate_hz": args.control_rate_hz,
             "randomisation": {f.name: _jsonable(getattr(randomisation, f.name))
                               for f in dataclasses.fields(randomisation)},
