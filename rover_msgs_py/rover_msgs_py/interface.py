@@ -64,8 +64,9 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
+from rcl_interfaces.srv import SetParameters
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import Empty, SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from rover_model.health import SLIP_WARN_RATIO, TORQUE_WARN_RATIO
@@ -87,9 +88,12 @@ __all__ = [
     "WHEEL_CONTACTS_NAMESPACE", "WHEEL_CONTACT_TOPICS", "WHEEL_SLIP_TOPIC", "DIAGNOSTICS_TOPIC", "MARKERS_TOPIC",
     "wheel_contact_topic", "contact_frame_id", "wheel_index",
     # services
-    "ServiceSpec", "SERVICES", "SIM_RESET_SERVICE", "SIM_PAUSE_SERVICE",
+    "ServiceSpec", "SERVICES", "SIM_RESET_SERVICE", "SIM_PAUSE_SERVICE", "CONTROLLER_SET_PARAMETERS_SERVICE",
+    "BAG_PLAYER_NODE", "PLAYER_PAUSE_SERVICE", "PLAYER_RESUME_SERVICE", "PLAYER_TOGGLE_PAUSED_SERVICE",
+    "PLAYER_IS_PAUSED_SERVICE", "PLAYER_PLAY_NEXT_SERVICE",
     # endpoints
     "create_publisher", "create_subscription", "create_service", "create_client",
+    "create_recorded_publisher", "create_recorded_subscription",
     # tables
     "topic_table_rst", "topic_table_markdown", "service_table_markdown",
     # diagnostics
@@ -404,11 +408,29 @@ SIM_RESET_SERVICE = "/sim/reset"
 #: The simulator's pause: ``data = true`` pauses (no step, no ``/clock``), ``false`` resumes.
 SIM_PAUSE_SERVICE = "/sim/pause"
 
+#: The traction controller's parameter service (rclpy's own): how the stack switches the controller at run time.
+CONTROLLER_SET_PARAMETERS_SERVICE = "/traction_controller/set_parameters"
+#: Node name of the bag player; its controls are services under it, with rosbag2's names.
+BAG_PLAYER_NODE = "rosbag2_player"
+PLAYER_PAUSE_SERVICE = f"/{BAG_PLAYER_NODE}/pause"
+PLAYER_RESUME_SERVICE = f"/{BAG_PLAYER_NODE}/resume"
+PLAYER_TOGGLE_PAUSED_SERVICE = f"/{BAG_PLAYER_NODE}/toggle_paused"
+PLAYER_IS_PAUSED_SERVICE = f"/{BAG_PLAYER_NODE}/is_paused"
+PLAYER_PLAY_NEXT_SERVICE = f"/{BAG_PLAYER_NODE}/play_next"
+
 #: Every service of the interface by name (read-only mapping).
 SERVICES: MappingProxyType = MappingProxyType({spec.name: spec for spec in [
     ServiceSpec(SIM_RESET_SERVICE, Trigger,
                 "restart the simulated trial at its start, at rest (sim time keeps increasing)", "sim"),
     ServiceSpec(SIM_PAUSE_SERVICE, SetBool, "pause (data true) or resume (data false) the simulation", "sim"),
+    ServiceSpec(CONTROLLER_SET_PARAMETERS_SERVICE, SetParameters,
+                "set the controller's parameters (controller, gains), as ros2 param set does", "traction_controller"),
+    ServiceSpec(PLAYER_PAUSE_SERVICE, Empty, "pause the playback", "bag play"),
+    ServiceSpec(PLAYER_RESUME_SERVICE, Empty, "resume the playback", "bag play"),
+    ServiceSpec(PLAYER_TOGGLE_PAUSED_SERVICE, Empty, "pause a running playback, resume a paused one", "bag play"),
+    ServiceSpec(PLAYER_IS_PAUSED_SERVICE, Trigger, "success is whether the playback is paused", "bag play"),
+    ServiceSpec(PLAYER_PLAY_NEXT_SERVICE, Trigger, "while paused, publish the next message (success: one was left)",
+                "bag play"),
 ]})
 
 
@@ -462,6 +484,22 @@ def create_subscription(node: Node, topic: str, callback: Callable[[Any], None])
     """
     return _overridable(topic, lambda msg_type, name, qos, **kw: node.create_subscription(
         msg_type, name, callback, qos, **kw))
+
+
+def create_recorded_publisher(node: Node, topic: str, msg_type: type, qos: QoSProfile):
+    """A publisher of any topic with the QoS it was recorded with (the bag player), overridable at start-up.
+
+    The suite's own nodes use :func:`create_publisher`; a tool that carries other topics, with the profiles
+    their publishers offered (:mod:`rover_msgs_py.bag_qos`), uses this and :func:`create_recorded_subscription`.
+    """
+    return node.create_publisher(msg_type, topic, qos,
+                                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
+
+
+def create_recorded_subscription(node: Node, topic: str, msg_type: type, qos: QoSProfile,
+                                 callback: Callable[[Any], None]):
+    """A raw subscription (serialized CDR bytes to ``callback``) to any topic with a given QoS (the recorder)."""
+    return node.create_subscription(msg_type, topic, callback, qos, raw=True)
 
 
 def create_service(node: Node, service: str, callback: Callable[[Any, Any], Any]):

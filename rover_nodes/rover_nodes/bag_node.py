@@ -25,7 +25,7 @@ from queue import Full, Queue
 from typing import Callable, Sequence
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
@@ -33,7 +33,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock as ClockMessage
-from std_srvs.srv import Empty, Trigger
 
 from rover_msgs_py.bag_info import format_size, info_text
 from rover_msgs_py.bag_qos import playback_qos, qos_from_rclpy, request_qos
@@ -43,7 +42,9 @@ from rover_msgs_py.bag_schedule import PlaybackSchedule
 from rover_msgs_py.bag_writer import (COMPRESSION_FORMATS, COMPRESSION_MODES, STORAGE_PRESETS, BagWriter,
                                       WriterOptions)
 from rover_msgs_py.errors import BagError
-from rover_msgs_py.interface import CLOCK_QOS, CLOCK_TOPIC, TOPICS
+from rover_msgs_py import interface
+from rover_msgs_py.interface import CLOCK_TOPIC, TOPICS
+from rover_msgs_py.parameters import ParameterSpec, ParameterTable
 from rover_msgs_py.node_runtime import run_node
 
 __all__ = ["RECORDER_NODE", "PLAYER_NODE", "DEFAULT_RECORD_TOPICS", "TopicFilter", "RecordOptions", "PlayOptions",
@@ -52,7 +53,9 @@ __all__ = ["RECORDER_NODE", "PLAYER_NODE", "DEFAULT_RECORD_TOPICS", "TopicFilter
 #: Default node name of the recorder (rosbag2's).
 RECORDER_NODE = "rosbag2_recorder"
 #: Default node name of the player (rosbag2's); its services are ``/<name>/pause`` etc.
-PLAYER_NODE = "rosbag2_player"
+PLAYER_NODE = interface.BAG_PLAYER_NODE
+#: Playback rates the player takes (``--rate`` and its ``rate`` parameter), bag seconds per wall second.
+PLAYER_RATE_RANGE = (1e-3, 1000.0)
 #: What ``bag record`` records when given no topic: the suite's topics, and the parameter changes (a controller
 #: switch) of every node.
 DEFAULT_RECORD_TOPICS = (*TOPICS, "/parameter_events")
@@ -253,8 +256,8 @@ class BagRecorder(Node):
         qos = request_qos(offers).to_rclpy()
         qos.depth = _SUBSCRIPTION_DEPTH
         self._handles[topic] = handle
-        self._raw_subscriptions.append(self.create_subscription(
-            msg_type, topic, lambda data, h=handle: self._on_message(h, data), qos, raw=True))
+        self._raw_subscriptions.append(interface.create_recorded_subscription(
+            self, topic, msg_type, qos, lambda data, h=handle: self._on_message(h, data)))
         self.get_logger().info(f"recording {topic} ({type_name}, {offers[0].reliability}, {offers[0].durability})")
 
     # ------------------------------------------------------------------------------------------- messages
@@ -317,7 +320,9 @@ class PlayOptions:
         Publish ``/clock`` at this rate, Hz (0: not).
     remap : dict
         Topic -> topic published on.
-    node_name : str
+
+    The player's node is :data:`rover_msgs_py.interface.BAG_PLAYER_NODE`: its controls are the interface's
+    ``/rosbag2_player/...`` services.
     """
 
     bag: Path
@@ -330,7 +335,6 @@ class PlayOptions:
     start_paused: bool = False
     clock_hz: float = 0.0
     remap: dict = field(default_factory=dict)
-    node_name: str = PLAYER_NODE
 
 
 class BagPlayer(Node):
@@ -364,7 +368,7 @@ class BagPlayer(Node):
     """
 
     def __init__(self, options: PlayOptions, echo: Callable[[str], None] = _print):
-        super().__init__(options.node_name)
+        super().__init__(PLAYER_NODE)
         self.options = options
         self._echo = echo
         self.error: BaseException | None = None
@@ -389,9 +393,9 @@ class BagPlayer(Node):
                                "can be published")
         classes = {t.name: message_class(t.type) for t in chosen}
         self._topics = tuple(t.name for t in chosen)
-        self._topic_publishers = {t.name: self.create_publisher(classes[t.name], options.remap.get(t.name, t.name),
-                                                          playback_qos(t.offered_qos_profiles).to_rclpy())
-                            for t in chosen}
+        self._topic_publishers = {t.name: interface.create_recorded_publisher(
+            self, options.remap.get(t.name, t.name), classes[t.name], playback_qos(t.offered_qos_profiles).to_rclpy())
+            for t in chosen}
         self._cond = threading.Condition()
         self._stop = False
         self._step = False
@@ -402,16 +406,15 @@ class BagPlayer(Node):
         self.schedule = PlaybackSchedule(self._first_ns, time.monotonic() + options.delay_s, options.rate,
                                          paused=options.start_paused)
         self.add_on_set_parameters_callback(self._on_parameters)
-        self.declare_parameter("rate", float(options.rate), ParameterDescriptor(
-            description="playback rate, bag seconds per wall second",
-            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=1000.0)]))
-        self.create_service(Empty, "~/pause", self._on_pause)
-        self.create_service(Empty, "~/resume", self._on_resume)
-        self.create_service(Empty, "~/toggle_paused", self._on_toggle)
-        self.create_service(Trigger, "~/is_paused", self._on_is_paused)
-        self.create_service(Trigger, "~/play_next", self._on_play_next)
+        ParameterTable([ParameterSpec("rate", float(options.rate), "playback rate, bag seconds per wall second",
+                                      range=PLAYER_RATE_RANGE)]).declare(self)
+        interface.create_service(self, interface.PLAYER_PAUSE_SERVICE, self._on_pause)
+        interface.create_service(self, interface.PLAYER_RESUME_SERVICE, self._on_resume)
+        interface.create_service(self, interface.PLAYER_TOGGLE_PAUSED_SERVICE, self._on_toggle)
+        interface.create_service(self, interface.PLAYER_IS_PAUSED_SERVICE, self._on_is_paused)
+        interface.create_service(self, interface.PLAYER_PLAY_NEXT_SERVICE, self._on_play_next)
         if options.clock_hz > 0:
-            self._clock_pub = self.create_publisher(ClockMessage, CLOCK_TOPIC, CLOCK_QOS)
+            self._clock_pub = interface.create_publisher(self, CLOCK_TOPIC)
             self.create_timer(1.0 / options.clock_hz, self._publish_clock, clock=_steady_clock())
         self._echo(f"bag play: playing {len(chosen)} topics of {options.bag} "
                    f"({sum(t.message_count for t in chosen)} messages, {meta.duration_ns / 1e9:.3f} s) at rate "
@@ -560,6 +563,13 @@ def _positive(text: str) -> float:
     return value
 
 
+def _rate(text: str) -> float:
+    value = _positive(text)
+    if not PLAYER_RATE_RANGE[0] <= value <= PLAYER_RATE_RANGE[1]:
+        raise argparse.ArgumentTypeError("must be in [%g, %g]; got %s" % (*PLAYER_RATE_RANGE, text))
+    return value
+
+
 def _not_negative(text: str) -> float:
     value = float(text)
     if not (math.isfinite(value) and value >= 0):
@@ -611,7 +621,8 @@ def _parser() -> argparse.ArgumentParser:
     play = sub.add_parser("play", formatter_class=formatter, help="play a bag",
                           description="Publish a bag's messages at their recorded times, with their QoS.")
     play.add_argument("bag", type=Path, help="bag folder")
-    play.add_argument("-r", "--rate", type=_positive, default=1.0, help="bag seconds per wall second")
+    play.add_argument("-r", "--rate", type=_rate, default=1.0,
+                      help="bag seconds per wall second, in [%g, %g]" % PLAYER_RATE_RANGE)
     play.add_argument("-l", "--loop", action="store_true", help="play again from the start at the end")
     play.add_argument("--topics", nargs="+", default=[], metavar="TOPIC", help="play only these topics")
     play.add_argument("-e", "--regex", default="", help="play only topics matching this regular expression")
@@ -627,7 +638,6 @@ def _parser() -> argparse.ArgumentParser:
     play.add_argument("--clock", type=_positive, nargs="?", const=40.0, default=0.0, metavar="HZ",
                       help="publish /clock with the bag time at this rate (40 Hz if no value)")
     play.add_argument("-m", "--remap", nargs="+", default=[], metavar="FROM:=TO", help="publish FROM on TO")
-    play.add_argument("--node-name", default=PLAYER_NODE, help="node name of the player")
 
     info = sub.add_parser("info", formatter_class=formatter, help="print what a bag holds",
                           description="Print a bag's files, size, duration, times, topics, counts and QoS.")
@@ -679,7 +689,7 @@ def _play_options(args) -> PlayOptions:
     return PlayOptions(bag=args.bag, topics=topics, rate=args.rate, loop=args.loop,
                        start_offset_s=args.start_offset, delay_s=args.delay,
                        playback_duration_s=args.playback_duration, start_paused=args.start_paused,
-                       clock_hz=args.clock, remap=remap, node_name=args.node_name)
+                       clock_hz=args.clock, remap=remap)
 
 
 def _offline(args) -> int:

@@ -351,21 +351,22 @@ class _Monitor:
 
     def follow_clock(self) -> None:
         """Keep ``self.clock_s``, the simulated time of ``/clock`` (for controller switches on time)."""
+        from rover_msgs_py import interface
         from rover_msgs_py.conversions import seconds_from_stamp
-        from rover_msgs_py.interface import CLOCK_TOPIC, TOPICS
 
-        spec = TOPICS[CLOCK_TOPIC]
         self.clock_s = 0.0
-        self.node.create_subscription(spec.msg_type, CLOCK_TOPIC,
-                                      lambda msg: setattr(self, "clock_s", seconds_from_stamp(msg.clock)), spec.qos)
+        interface.create_subscription(self.node, interface.CLOCK_TOPIC,
+                                      lambda msg: setattr(self, "clock_s", seconds_from_stamp(msg.clock)))
 
     def set_controller(self, name: str) -> None:
         """Ask the traction controller to switch to ``name`` (``ros2 param set``; the reply is not awaited)."""
-        from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
 
+        from rover_msgs_py import interface
+
         if not hasattr(self, "_set_parameters"):
-            self._set_parameters = self.node.create_client(SetParameters, "/traction_controller/set_parameters")
+            self._set_parameters = interface.create_client(self.node, interface.CONTROLLER_SET_PARAMETERS_SERVICE)
+        SetParameters = interface.SERVICES[interface.CONTROLLER_SET_PARAMETERS_SERVICE].srv_type
         self._set_parameters.call_async(SetParameters.Request(
             parameters=[Parameter("controller", value=name).to_parameter_msg()]))
 
@@ -383,10 +384,10 @@ class _Monitor:
 
     def resume_sim(self, timeout_s: float) -> bool:
         """Call ``/sim/pause`` with ``data: false``; whether the simulator said it runs."""
-        from rover_msgs_py.interface import SERVICES, SIM_PAUSE_SERVICE
+        from rover_msgs_py import interface
 
-        srv_type = SERVICES[SIM_PAUSE_SERVICE].srv_type
-        client = self.node.create_client(srv_type, SIM_PAUSE_SERVICE)
+        srv_type = interface.SERVICES[interface.SIM_PAUSE_SERVICE].srv_type
+        client = interface.create_client(self.node, interface.SIM_PAUSE_SERVICE)
         if not client.wait_for_service(timeout_sec=timeout_s):
             return False
         future = client.call_async(srv_type.Request(data=False))
