@@ -57,10 +57,11 @@ from __future__ import annotations
 import enum
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from rover_model import contact_kernel
 from rover_model.errors import OffMapError, PostureError
 from rover_model.geometry import RoverGeometry
 from rover_model.terrain import Terrain
@@ -190,6 +191,10 @@ class Posture:
         Closure iterations used.
     terrain_fingerprint : str
         Fingerprint of the terrain the posture was solved on.
+    closure_state : ndarray or None
+        What a warm start from this posture reuses (:func:`solve_posture`'s ``previous``): the closure unknowns,
+        the sweep angles and the last Jacobian estimate (:data:`rover_model.contact_kernel.N_STATE` values);
+        None when not kept.
     """
 
     x_m: float
@@ -211,6 +216,7 @@ class Posture:
     residual_m: float
     iterations: int
     terrain_fingerprint: str
+    closure_state: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def quaternion_xyzw(self) -> np.ndarray:
@@ -862,6 +868,13 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
     x, y, yaw = (np.ascontiguousarray(v.ravel()) for v in (x, y, yaw))
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(yaw))):
         raise PostureError("x_m, y_m and yaw_rad must be finite numbers")
+    kernel = contact_kernel.compiled()
+    if contact == "exact" and kernel is not None:
+        fields = contact_kernel.fields(*contact_kernel.solve(kernel, terrain, geometry, _side_geometry, x, y, yaw,
+                                                             tolerance_m, max_iterations))
+        fields.pop("_state")
+        return PostureBatch(x_m=x, y_m=y, yaw_rad=yaw, terrain_fingerprint=terrain.fingerprint,
+                            exact_fallback=np.zeros(x.shape, dtype=bool), **fields)
     # Poses of similar heading together: the window of grid cells each pose needs is then of similar size.
     order = np.argsort(np.abs(np.sin(2.0 * yaw)), kind="stable")
     parts = [_solve_chunk(terrain, geometry, x[idx], y[idx], yaw[idx], contact, tolerance_m, max_iterations)
@@ -875,12 +888,19 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
         # Where the single-plane model has no consistent solution (it cycles between facets beyond its
         # resolution), the exact contact model resolves the pose, starting from where the plane model cycled.
         redo = np.nonzero(fields["status"] == PostureStatus.NOT_CONVERGED)[0]
-        step = DEFAULT_CHUNK["exact"]
+        step = DEFAULT_CHUNK["exact"] if kernel is None else max(redo.size, 1)
         for i in range(0, redo.size, step):
             idx = redo[i:i + step]
             init = {"theta": state[idx, 0], "d": state[idx, 1], "a_left": state[idx, 2]}
-            exact = _solve_chunk(terrain, geometry, x[idx], y[idx], yaw[idx], "exact", tolerance_m, max_iterations,
-                                 init=init)
+            if kernel is None:
+                exact = _solve_chunk(terrain, geometry, x[idx], y[idx], yaw[idx], "exact", tolerance_m,
+                                     max_iterations, init=init)
+            else:
+                start = np.full((idx.size, contact_kernel.N_STATE), np.nan)
+                start[:, :3] = state[idx]
+                exact = contact_kernel.fields(*contact_kernel.solve(kernel, terrain, geometry, _side_geometry,
+                                                                    x[idx], y[idx], yaw[idx], tolerance_m,
+                                                                    max_iterations, init=start))
             exact.pop("_state")
             for name in fields:
                 fields[name][idx] = exact[name]
@@ -890,7 +910,8 @@ def solve_posture_batch(terrain: Terrain, geometry: RoverGeometry, x_m, y_m, yaw
 
 
 def solve_posture(terrain: Terrain, geometry: RoverGeometry, x_m: float, y_m: float, yaw_rad: float, *,
-                  contact: str = "exact", tolerance_m: float | None = None, max_iterations: int = 40) -> Posture:
+                  contact: str = "exact", tolerance_m: float | None = None, max_iterations: int = 40,
+                  previous: Posture | None = None) -> Posture:
     """Solve the posture of the rover at one pose.
 
     Parameters
@@ -907,6 +928,9 @@ def solve_posture(terrain: Terrain, geometry: RoverGeometry, x_m: float, y_m: fl
         Closure tolerance, m (defaults as in :func:`solve_posture_batch`).
     max_iterations : int
         Largest number of closure iterations.
+    previous : Posture, optional
+        A solution at a nearby pose on the same terrain (the previous pose of a moving rover): the closure starts
+        from it (exact contact only; the solution found is the cold start's to within the tolerance).
 
     Returns
     -------
@@ -922,15 +946,80 @@ def solve_posture(terrain: Terrain, geometry: RoverGeometry, x_m: float, y_m: fl
     for name, value in (("x_m", x_m), ("y_m", y_m), ("yaw_rad", yaw_rad)):
         if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(float(value)):
             raise PostureError(f"{name} must be a finite number; got {value!r}")
-    batch = solve_posture_batch(terrain, geometry, [x_m], [y_m], [yaw_rad], contact=contact,
-                                tolerance_m=tolerance_m, max_iterations=max_iterations)
-    status = PostureStatus(int(batch.status[0]))
+    if previous is not None and not isinstance(previous, Posture):
+        raise PostureError(f"previous must be a Posture; got {type(previous).__name__}")
+    kernel = contact_kernel.compiled() if contact == "exact" else None
+    x_m, y_m, yaw_rad = float(x_m), float(y_m), float(yaw_rad)
+    batch = None
+    if kernel is not None or (previous is not None and contact == "exact"):
+        posture, status = _solve_one_exact(kernel, terrain, geometry, x_m, y_m, yaw_rad, tolerance_m,
+                                           max_iterations, previous)
+    else:
+        batch = solve_posture_batch(terrain, geometry, [x_m], [y_m], [yaw_rad], contact=contact,
+                                    tolerance_m=tolerance_m, max_iterations=max_iterations)
+        status = PostureStatus(int(batch.status[0]))
     if status == PostureStatus.OFF_MAP:
         raise OffMapError(
             f"the rover at x={x_m:.4f} m, y={y_m:.4f} m, yaw={yaw_rad:.4f} rad does not fit on the terrain map "
             f"x in [{terrain.x_min_m:.4f}, {terrain.x_max_m:.4f}] m, y in [{terrain.y_min_m:.4f}, "
             f"{terrain.y_max_m:.4f}] m: {_STATUS_TEXT[status]}")
-    return batch.posture(0)
+    if batch is not None:
+        return batch.posture(0)
+    if status != PostureStatus.OK:
+        raise PostureError(f"no posture at x={x_m:.4f} m, y={y_m:.4f} m, yaw={yaw_rad:.4f} rad: "
+                           f"{_STATUS_TEXT[status]}")
+    return posture
+
+
+def _warm_start(geometry: RoverGeometry, previous: Posture, x: float, y: float, yaw: float) -> np.ndarray:
+    """The closure state (contact_kernel.N_STATE) at a pose from a solution at a nearby one: its roll, its left
+    middle wheel's offset along the heading and right plane offset carried to the new pose, its sweep angles and
+    its last Jacobian estimate (when it kept one)."""
+    sg = _side_geometry(geometry)
+    cy0, sy0 = math.cos(previous.yaw_rad), math.sin(previous.yaw_rad)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    (_, _, _), (mx, my, mz), (_, _, _), (_, _, _), (lx, ly, _), (_, _, _) = previous.wheel_centers_m.tolist()
+    (_, y0, _), (_, y1, _), (_, y2, _) = previous.rotation.tolist()
+    roll = previous.roll_rad
+    d0 = y0 * mx + y1 * my + y2 * mz
+    eta_change = (-x * sy + y * cy) - (-previous.x_m * sy0 + previous.y_m * cy0)
+    a_left = (x * cy + y * sy) + ((lx * cy0 + ly * sy0) - (previous.x_m * cy0 + previous.y_m * sy0))
+    t1r, t2r, t1l, t2l = previous.joint_angles_rad.tolist()
+    init = np.full(contact_kernel.N_STATE, np.nan)
+    init[:7] = (roll, d0 + eta_change / math.cos(roll), a_left, t2r + sg.bogie_phi0, t2l + sg.bogie_phi0,
+                t1r + sg.rocker_phi0, t1l + sg.rocker_phi0)
+    if previous.closure_state is not None:
+        init[7:] = previous.closure_state[7:]
+    return init
+
+
+def _solve_one_exact(kernel, terrain, geometry, x, y, yaw, tolerance_m, max_iterations, previous):
+    """One pose with exact contact, warm-started from ``previous`` if given: the compiled kernel, or the numpy
+    reference (which starts its closure there but searches the first contacts over the full range).
+
+    Returns (posture, status): the Posture (with its closure state from the kernel), None where not solved."""
+    tol = DEFAULT_TOLERANCE_M["exact"] if tolerance_m is None else tolerance_m
+    if not (math.isfinite(tol) and tol > 0):
+        raise PostureError(f"tolerance_m must be a finite length > 0 m; got {tolerance_m!r}")
+    if previous is not None and previous.terrain_fingerprint != terrain.fingerprint:
+        raise PostureError("previous was solved on another terrain; a warm start needs a solution on this one")
+    init = None if previous is None else _warm_start(geometry, previous, x, y, yaw)[None]
+    xs, ys, yaws = np.array([x]), np.array([y]), np.array([yaw])
+    if kernel is not None:
+        out_f, out_i = contact_kernel.solve(kernel, terrain, geometry, _side_geometry, xs, ys, yaws, tol,
+                                            max_iterations, init=init)
+        status = PostureStatus(int(out_i[0, contact_kernel.STATUS_COLUMN]))
+        if status != PostureStatus.OK:
+            return None, status
+        return Posture(x_m=x, y_m=y, yaw_rad=yaw, terrain_fingerprint=terrain.fingerprint,
+                       **contact_kernel.posture_values(out_f, out_i)), status
+    start = None if init is None else {"theta": init[:, 0], "d": init[:, 1], "a_left": init[:, 2]}
+    fields = _solve_chunk(terrain, geometry, xs, ys, yaws, "exact", tol, max_iterations, init=start)
+    fields.pop("_state")
+    batch = PostureBatch(x_m=xs, y_m=ys, yaw_rad=yaws, terrain_fingerprint=terrain.fingerprint,
+                         exact_fallback=np.zeros(1, dtype=bool), **fields)
+    status = PostureStatus(int(batch.status[0]))
+    return (batch.posture(0) if status == PostureStatus.OK else None), status
 
 
 def _solve_chunk(terrain, geometry, x, y, yaw, contact, tol, max_iter, init=None) -> dict:
