@@ -20,6 +20,7 @@ selects the numpy reference instead (:func:`compiled` returns None).
 
 from __future__ import annotations
 
+import collections
 import math
 import os
 import warnings
@@ -203,7 +204,7 @@ def _crossing(sa, sb, aa, ab, ba, bb):
 
 def _flush(pend, count, p_best, t_min, key_min, best):
     """Exact angles of the pending sweep candidates within _PSEUDO_MARGIN of the best pseudo-angle: the least
-    angle and the candidate of least angle-plus-tie (first on ties) into ``best`` (ca, cb, plane)."""
+    angle and the least angle-plus-tie (its candidate, the first on ties, into ``best``: a, b, plane)."""
     for j in range(count):
         if pend[j, 0] > p_best + _PSEUDO_MARGIN:
             continue
@@ -218,7 +219,53 @@ def _flush(pend, count, p_best, t_min, key_min, best):
     return t_min, key_min
 
 
-def _scan(mode, hm, tp, g, fr, d_side, a_lo, a_hi, oa, ob, length, up, direction, span, rows, pend, best):
+# A scan's list of facets (cache), kept per query slot (side x lowering, front sweep, rear sweep) for the next
+# iterations: the facets within _LIST_MARGIN of the region searched; valid while the region, seen from the
+# terrain, moves by less than that (:func:`_list_valid`).
+_LIST_MARGIN = 2e-3
+_LIST_CAP = 160
+_BLOCK = 512                   # facets gathered per round of a scan
+_C_N, _C_MODE, _C_SPAN, _C_THETA, _C_P, _C_B, _C_ALO, _C_AHI, _C_MA = range(9)
+_C_WIDTH = 9
+
+
+def _vertex(hm, tp, row, col, fr):
+    """(v, a, b) of a grid vertex in the frame (as :func:`_row_values`)."""
+    cy, sy, cr, sr = fr[0], fr[1], fr[2], fr[3]
+    h = tp[_T_H]
+    x = tp[_T_X0] + col * h
+    y = tp[_T_Y0] + row * h
+    z = hm[row, col]
+    return (x * (-sy * cr) + y * (cy * cr) + z * sr, x * cy + y * sy, x * (sy * sr) + y * (-cy * sr) + z * cr)
+
+
+def _region(mode, tp, half, sr, cr, pmid, m_b, reach2):
+    """Centre b and radius in the (v, b) plane of the region a scan's facet tests keep (see _list_valid): the
+    sweep's reach about the arc's middle, or the lowering's strip over the terrain's height range."""
+    if mode == 1:
+        return m_b, math.sqrt(half * half + reach2)
+    z_mid = 0.5 * (tp[_T_ZLO] + tp[_T_ZHI])
+    z_half = 0.5 * (tp[_T_ZHI] - tp[_T_ZLO])
+    b_half = (z_half + half * abs(sr)) / cr
+    return (z_mid - pmid * sr) / cr, math.sqrt(half * half + b_half * b_half)
+
+
+def _list_valid(mode, span, theta, pmid, b_c, radius, box_lo, box_hi, m_a, c):
+    """Whether a slot's facet list (c: its record) still holds every facet the scan's tests keep: the region,
+    carried into the frame of the record (a rotation by the change of roll about x''), moved by at most
+    _LIST_MARGIN."""
+    if c[_C_N] < 0.0 or c[_C_MODE] != mode or c[_C_SPAN] != span:
+        return False
+    dt = theta - c[_C_THETA]
+    cd, sd = math.cos(dt), math.sin(dt)
+    shift = math.hypot(cd * pmid - sd * b_c - c[_C_P], sd * pmid + cd * b_c - c[_C_B])
+    shift += abs(dt) * radius
+    shift += max(max(abs(box_lo - c[_C_ALO]), abs(box_hi - c[_C_AHI])), abs(m_a - c[_C_MA]))
+    return shift <= _LIST_MARGIN
+
+
+def _scan(mode, hm, tp, g, fr, theta, d_side, a_lo, a_hi, oa, ob, length, up, direction, span, rows, tv, pend,
+          best, slot, lists, rec):
     """The sections of the three circle planes of one side through the window over [a_lo, a_hi] (eta over the
     terrain's height range), searched by a lowering (``mode`` 0: circle at abscissa ``oa``, as
     ``kinematics._lower_onto``) or a sweep (``mode`` 1: circle turning about (oa, ob) at ``length`` from angle
@@ -228,26 +275,19 @@ def _scan(mode, hm, tp, g, fr, d_side, a_lo, a_hi, oa, ob, length, up, direction
     or lower than the highest centre found less a radius, or farther than a radius from the sweep's arc; vertex
     candidates counted by the neighbouring facet (each grid edge's crossing is tried once); and sweep
     candidates whose pseudo-angle trails the best by more than _PSEUDO_MARGIN (the rest get their exact angle).
+    The facets near the region are listed in ``lists[slot]`` (record ``rec[slot]``); while the region moves by
+    less than _LIST_MARGIN the next scans of the slot go through that list instead of the window.
 
     Returns (value, found, blocked) with the contact (a, b, plane) in ``best``: for a lowering the centre's b
     (-inf where nothing is under the circle), for a sweep the angle reached.
     """
     cy, sy, cr, sr = fr[0], fr[1], fr[2], fr[3]
-    xpp0, xpp1 = cy, sy
-    ypp0, ypp1, ypp2 = -sy * cr, cy * cr, sr
-    zpp0, zpp1, zpp2 = sy * sr, -cy * sr, cr
     r = g[_G_R]
     half = g[_G_HALF]
-    eta_lo, eta_hi = _eta_range(tp, d_side, half, cr, sr)
-    r0, c0, nr, nc = _window(hm, tp, cy, sy, a_lo, a_hi, eta_lo, eta_hi)
-    plane_lo = d_side + (-half)
-    plane_hi = d_side + half
-    box_lo, box_hi = a_lo - _BOX_MARGIN, a_hi + _BOX_MARGIN
     sweep = mode == 1
-    # Lowering: highest centre so far.
-    low_best = -math.inf
-    low_key = -math.inf
-    # Sweep: the centres run on an arc within arc_reach of its middle point (m_a, m_b) and at `length` from O.
+    plo, pmid, phi = d_side + (-half), d_side, d_side + half
+    box_lo, box_hi = a_lo - _BOX_MARGIN, a_hi + _BOX_MARGIN
+    # Sweep: the centres run on an arc within `reach` less a radius of its middle point and at `length` from O.
     cu, su = math.cos(up), math.sin(up)
     mid = up + direction * (0.5 * span)
     m_a, m_b = oa + length * math.cos(mid), ob + length * math.sin(mid)
@@ -259,185 +299,277 @@ def _scan(mode, hm, tp, g, fr, d_side, a_lo, a_hi, oa, ob, length, up, direction
     start_a, start_b = oa + length * cu, ob + length * su
     clear = r - 1e-12
     clear2 = clear * clear * (1.0 + 1e-9)
-    centre_lo = a_lo + r - _BOX_MARGIN        # abscissae of the arc's centres (a_lo, a_hi: circles')
-    centre_hi = a_hi - r + _BOX_MARGIN
+    centre_lo, centre_hi = a_lo + r - _BOX_MARGIN, a_hi - r + _BOX_MARGIN   # abscissae of the arc's centres
+    low_best = low_key = -math.inf
     blocked = False
-    p_best = math.inf
-    t_min = math.inf
-    key_min = math.inf
+    p_best = t_min = key_min = math.inf
     count = 0
+    n_cols = hm.shape[1]
+    b_c, radius = _region(mode, tp, half, sr, cr, pmid, m_b, reach2)
+    c = rec[slot]
+    m = _LIST_MARGIN
+    use_list = _list_valid(mode, span, theta, pmid, b_c, radius, box_lo, box_hi, m_a, c)
+    if use_list:
+        n_list = int(c[_C_N])
+        r0 = c0 = nr = nc = 0
+    else:
+        # The window over the region widened by the list margin; its facets near the region are listed.
+        eta_lo, eta_hi = _eta_range(tp, d_side, half + m, cr, sr)
+        r0, c0, nr, nc = _window(hm, tp, cy, sy, a_lo - m, a_hi + m, eta_lo, eta_hi)
+        n_list = 0
+    l_plo, l_phi = plo - m, phi + m
+    l_alo, l_ahi = box_lo - m, box_hi + m
+    l_reach2 = (reach + m) * (reach + m)
+    xpp0, xpp1 = cy, sy
+    ypp0, ypp1, ypp2 = -sy * cr, cy * cr, sr
+    zpp0, zpp1, zpp2 = sy * sr, -cy * sr, cr
     vd0, ta0, tb0 = rows[0], rows[1], rows[2]
     vd1, ta1, tb1 = rows[3], rows[4], rows[5]
-    _row_values(hm, tp, r0, c0, nc, xpp0, xpp1, ypp0, ypp1, ypp2, zpp0, zpp1, zpp2, vd0, ta0, tb0)
-    for i in range(nr):
-        _row_values(hm, tp, r0 + i + 1, c0, nc, xpp0, xpp1, ypp0, ypp1, ypp2, zpp0, zpp1, zpp2, vd1, ta1, tb1)
-        for j in range(nc):
-            for tri in range(2):
-                if tri == 0:       # lower-left (00, 01, 10): its three edges are its own
-                    v0, a0, b0 = vd0[j], ta0[j], tb0[j]
-                    v1, a1, b1 = vd0[j + 1], ta0[j + 1], tb0[j + 1]
-                    v2, a2, b2 = vd1[j], ta1[j], tb1[j]
-                    own0, own1, own2 = True, True, True
-                else:              # upper-right (11, 10, 01): the top and right edges at the block's border only
-                    v0, a0, b0 = vd1[j + 1], ta1[j + 1], tb1[j + 1]
-                    v1, a1, b1 = vd1[j], ta1[j], tb1[j]
-                    v2, a2, b2 = vd0[j + 1], ta0[j + 1], tb0[j + 1]
-                    own0, own1, own2 = i == nr - 1, False, j == nc - 1
-                t_vmax, t_vmin = max(v0, max(v1, v2)), min(v0, min(v1, v2))
-                if t_vmax < plane_lo or t_vmin >= plane_hi:
-                    continue
-                t_alo, t_ahi = min(a0, min(a1, a2)), max(a0, max(a1, a2))
-                if t_ahi < box_lo or t_alo > box_hi:
-                    continue
-                t_blo, t_bhi = min(b0, min(b1, b2)), max(b0, max(b1, b2))
-                if sweep:
-                    ex = max(max(t_alo - m_a, m_a - t_ahi), 0.0)
-                    ey = max(max(t_blo - m_b, m_b - t_bhi), 0.0)
-                    if ex * ex + ey * ey > reach2:
-                        continue
-                elif t_bhi + r < low_best - 1e-9:
-                    continue
-                for k in range(3):
-                    plane = plane_lo if k == 0 else (d_side if k == 1 else plane_hi)
-                    if not (t_vmax >= plane and t_vmin < plane):
-                        continue
-                    s0, s1, s2 = v0 - plane, v1 - plane, v2 - plane
-                    q0, q1, q2 = s0 >= 0.0, s1 >= 0.0, s2 >= 0.0
-                    c0_, c1_, c2_ = q0 != q1, q1 != q2, q2 != q0
-                    if not (c0_ or c1_):
-                        continue
-                    # End points: p on edge 0 (else 1), q on edge 2 (else 1), then ordered along a.
-                    if c0_:
-                        pa, pb = _crossing(s0, s1, a0, a1, b0, b1)
-                        p_own = own0
-                    else:
-                        pa, pb = _crossing(s1, s2, a1, a2, b1, b2)
-                        p_own = own1
-                    if c2_:
-                        qa, qb = _crossing(s2, s0, a2, a0, b2, b0)
-                        q_own = own2
-                    else:
-                        qa, qb = _crossing(s1, s2, a1, a2, b1, b2)
-                        q_own = own1
-                    if qa < pa:
-                        pa, pb, qa, qb = qa, qb, pa, pb
-                        p_own, q_own = q_own, p_own
-                    if qa < box_lo or pa > box_hi:
-                        continue
-                    da, db = qa - pa, qb - pb
-                    l2 = da * da + db * db
-                    seg_len = math.sqrt(l2)
-                    safe = seg_len if seg_len > _EPS else 1.0
-                    na, nb = -db / safe, da / safe
-                    tie = 0.0 if k == 1 else _TIE
-                    if not sweep:
-                        if max(pb, qb) + r < low_best - 1e-9:
+    cap = tv.shape[0]
+    # Phase 1 fills tv with facets (vertex values and owned edges) near the region, phase 2 searches them; the
+    # window is gone through in as many rounds as tv needs.
+    next_item = 0                  # list entry, or window cell row and column, to take next
+    i_next = 0
+    j_next = 0
+    more = True
+    while more:
+        n = 0
+        if use_list:
+            while next_item < n_list and n < cap:
+                code = lists[slot, next_item]
+                next_item += 1
+                cell = code >> 4
+                row, col = cell // n_cols, cell % n_cols
+                if (code & 8) == 0:        # lower-left (00, 01, 10)
+                    tv[n, 0], tv[n, 1], tv[n, 2] = _vertex(hm, tp, row, col, fr)
+                    tv[n, 3], tv[n, 4], tv[n, 5] = _vertex(hm, tp, row, col + 1, fr)
+                    tv[n, 6], tv[n, 7], tv[n, 8] = _vertex(hm, tp, row + 1, col, fr)
+                else:                      # upper-right (11, 10, 01)
+                    tv[n, 0], tv[n, 1], tv[n, 2] = _vertex(hm, tp, row + 1, col + 1, fr)
+                    tv[n, 3], tv[n, 4], tv[n, 5] = _vertex(hm, tp, row + 1, col, fr)
+                    tv[n, 6], tv[n, 7], tv[n, 8] = _vertex(hm, tp, row, col + 1, fr)
+                tv[n, 9] = float(code & 7)
+                n += 1
+            more = next_item < n_list
+        else:
+            while i_next < nr and n + 2 * nc <= cap:
+                i = i_next
+                if j_next == 0:
+                    if i == 0:
+                        _row_values(hm, tp, r0, c0, nc, xpp0, xpp1, ypp0, ypp1, ypp2, zpp0, zpp1, zpp2, vd1, ta1,
+                                    tb1)
+                    # A new row of cells: its lower vertex row is the previous upper one.
+                    vd0, vd1 = vd1, vd0
+                    ta0, ta1 = ta1, ta0
+                    tb0, tb1 = tb1, tb0
+                    _row_values(hm, tp, r0 + i + 1, c0, nc, xpp0, xpp1, ypp0, ypp1, ypp2, zpp0, zpp1, zpp2, vd1,
+                                ta1, tb1)
+                for j in range(nc):
+                    for tri in range(2):
+                        if tri == 0:       # lower-left (00, 01, 10): its three edges are its own
+                            v0, a0, b0 = vd0[j], ta0[j], tb0[j]
+                            v1, a1, b1 = vd0[j + 1], ta0[j + 1], tb0[j + 1]
+                            v2, a2, b2 = vd1[j], ta1[j], tb1[j]
+                            own = 7
+                        else:              # upper-right (11, 10, 01): top and right edges at the block's border
+                            v0, a0, b0 = vd1[j + 1], ta1[j + 1], tb1[j + 1]
+                            v1, a1, b1 = vd1[j], ta1[j], tb1[j]
+                            v2, a2, b2 = vd0[j + 1], ta0[j + 1], tb0[j + 1]
+                            own = (1 if i == nr - 1 else 0) | (4 if j == nc - 1 else 0)
+                        if max(v0, max(v1, v2)) < l_plo or min(v0, min(v1, v2)) >= l_phi:
                             continue
-                        # Highest centre of a circle at abscissa oa resting on the segment: face, then vertices.
-                        A = oa
-                        ta_ = A - r * na
-                        sb = -math.inf
-                        if nb > _EPS and ta_ >= pa and ta_ <= qa:
-                            sb = pb + (r - na * (A - pa)) / nb
-                        sa, sbb = ta_, sb - r * nb
-                        for e in range(2):
-                            if not (p_own if e == 0 else q_own):
-                                continue
-                            ea, eb = (pa, pb) if e == 0 else (qa, qb)
-                            dx = ea - A
-                            if abs(dx) <= r:
-                                cand = eb + math.sqrt(max(r * r - dx * dx, 0.0))
-                                if cand > sb:
-                                    sb, sa, sbb = cand, ea, eb
-                        low_best = max(low_best, sb)
-                        key = sb - tie
-                        if key > low_key:
-                            low_key = key
-                            best[0], best[1], best[2] = sa, sbb, float(k)
-                        continue
-                    # Sweep: the segment must come within a radius of the arc and cross the ring about O.
-                    w_a, w_b = m_a - pa, m_b - pb
-                    tt = _clip((w_a * da + w_b * db) / max(l2, _EPS * _EPS), 0.0, 1.0)
-                    ga, gb = w_a - tt * da, w_b - tt * db
-                    if ga * ga + gb * gb > reach2:
-                        continue
-                    po_a, po_b, qo_a, qo_b = pa - oa, pb - ob, qa - oa, qb - ob
-                    if max(po_a * po_a + po_b * po_b, qo_a * qo_a + qo_b * qo_b) < ring_lo2:
-                        continue
-                    if not blocked:
-                        # The circle at the start of the sweep overlaps the segment.
-                        ga = max(max(min(pa, qa) - start_a, start_a - max(pa, qa)), 0.0)
-                        gb = max(max(min(pb, qb) - start_b, start_b - max(pb, qb)), 0.0)
-                        if ga * ga + gb * gb < clear2:
-                            va, vb = start_a - pa, start_b - pb
-                            tt = _clip((va * da + vb * db) / max(l2, _EPS * _EPS), 0.0, 1.0)
-                            if math.hypot(start_a - pa - tt * da, start_b - pb - tt * db) < clear:
-                                blocked = True
-                    for e in range(3):
-                        if e == 0:
-                            # Tangency with the segment's line, the tangency point within the segment (and
-                            # within the tangency points of the arc's centres).
-                            if not seg_len > _EPS:
-                                continue
-                            shift = r * na
-                            if centre_hi - shift < pa - 2e-12 or centre_lo - shift > qa + 2e-12:
-                                continue
-                            ratio = (r - (na * (oa - pa) + nb * (ob - pb))) / length
-                            if not abs(ratio) <= 1.0:
-                                continue
-                            root = math.sqrt(max(1.0 - ratio * ratio, 0.0))
-                            ux = ratio * na - direction * root * nb
-                            uy = ratio * nb + direction * root * na
-                            ca = oa + length * ux - r * na
-                            if not (ca >= pa - 1e-12 and ca <= qa + 1e-12):
-                                continue
-                            cb = ob + length * uy - r * nb
-                        else:
-                            if not (p_own if e == 1 else q_own):
-                                continue
-                            ca, cb = (pa, pb) if e == 1 else (qa, qb)
-                            if (ca - m_a) * (ca - m_a) + (cb - m_b) * (cb - m_b) > reach2:
-                                continue
-                            dxa, dxb = ca - oa, cb - ob
-                            rho2 = dxa * dxa + dxb * dxb
-                            if rho2 < ring_lo2 or rho2 > ring_hi2:
-                                continue
-                            rho = math.hypot(dxa, dxb)
-                            cosv = (length * length + rho * rho - r * r) / max(2.0 * length * rho, _EPS)
-                            if not (abs(cosv) <= 1.0 and rho > 0.0):
-                                continue
-                            root = math.sqrt(max(1.0 - cosv * cosv, 0.0))
-                            ex, ey = dxa / rho, dxb / rho
-                            ux = ex * cosv + direction * root * ey
-                            uy = ey * cosv - direction * root * ex
-                        dot = cu * ux + su * uy
-                        cross = direction * (cu * uy - su * ux)
-                        denom = abs(dot) + abs(cross)
-                        p = cross / denom if denom > 0.0 else 0.0
-                        if dot >= 0.0:
-                            if cross < 0.0:
-                                p = 4.0 + p
-                        else:
-                            p = 2.0 - p
-                        if p > p_best + _PSEUDO_MARGIN:
+                        t_alo, t_ahi = min(a0, min(a1, a2)), max(a0, max(a1, a2))
+                        if t_ahi < l_alo or t_alo > l_ahi:
                             continue
-                        p_best = min(p_best, p)
-                        if count == pend.shape[0]:
-                            t_min, key_min = _flush(pend, count, p_best, t_min, key_min, best)
-                            count = 0
-                        pend[count, 0], pend[count, 1], pend[count, 2] = p, cross, dot
-                        pend[count, 3], pend[count, 4], pend[count, 5], pend[count, 6] = ca, cb, float(k), tie
-                        count += 1
-        # Next row of cells: the upper vertex row becomes the lower one.
-        vd0, vd1 = vd1, vd0
-        ta0, ta1 = ta1, ta0
-        tb0, tb1 = tb1, tb0
+                        if sweep:
+                            ex = max(max(t_alo - m_a, m_a - t_ahi), 0.0)
+                            ey = max(max(min(b0, min(b1, b2)) - m_b, m_b - max(b0, max(b1, b2))), 0.0)
+                            if ex * ex + ey * ey > l_reach2:
+                                continue
+                        if n_list >= 0:
+                            if n_list < lists.shape[1]:
+                                lists[slot, n_list] = (((r0 + i) * n_cols + c0 + j) << 4) | (tri << 3) | own
+                                n_list += 1
+                            else:
+                                n_list = -1
+                        tv[n, 0], tv[n, 1], tv[n, 2] = v0, a0, b0
+                        tv[n, 3], tv[n, 4], tv[n, 5] = v1, a1, b1
+                        tv[n, 6], tv[n, 7], tv[n, 8] = v2, a2, b2
+                        tv[n, 9] = float(own)
+                        n += 1
+                i_next += 1
+            more = i_next < nr
+        # Facets under the circle's centre first (their candidates are the likeliest to win and prune the rest).
+        for item in range(2 * n):
+            if item < n:
+                pick = item
+                if not (tv[item, 1] <= m_a or tv[item, 4] <= m_a or tv[item, 7] <= m_a):
+                    continue
+                if not (tv[item, 1] >= m_a or tv[item, 4] >= m_a or tv[item, 7] >= m_a):
+                    continue
+                tv[item, 9] += 8.0                  # done
+            else:
+                pick = item - n
+                if tv[pick, 9] >= 8.0:
+                    continue
+            item = pick
+            v0, a0, b0 = tv[item, 0], tv[item, 1], tv[item, 2]
+            v1, a1, b1 = tv[item, 3], tv[item, 4], tv[item, 5]
+            v2, a2, b2 = tv[item, 6], tv[item, 7], tv[item, 8]
+            own = int(tv[item, 9]) & 7
+            t_vmax, t_vmin = max(v0, max(v1, v2)), min(v0, min(v1, v2))
+            if t_vmax < plo or t_vmin >= phi:
+                continue
+            t_alo, t_ahi = min(a0, min(a1, a2)), max(a0, max(a1, a2))
+            if t_ahi < box_lo or t_alo > box_hi:
+                continue
+            if sweep:
+                ex = max(max(t_alo - m_a, m_a - t_ahi), 0.0)
+                ey = max(max(min(b0, min(b1, b2)) - m_b, m_b - max(b0, max(b1, b2))), 0.0)
+                if ex * ex + ey * ey > reach2:
+                    continue
+            elif max(b0, max(b1, b2)) + r < low_best - 1e-9:
+                continue
+            own0, own1, own2 = (own & 1) != 0, (own & 2) != 0, (own & 4) != 0
+            for k in range(3):
+                plane = plo if k == 0 else (pmid if k == 1 else phi)
+                if not (t_vmax >= plane and t_vmin < plane):
+                    continue
+                s0, s1, s2 = v0 - plane, v1 - plane, v2 - plane
+                c0_, c1_, c2_ = (s0 >= 0.0) != (s1 >= 0.0), (s1 >= 0.0) != (s2 >= 0.0), (s2 >= 0.0) != (s0 >= 0.0)
+                # End points: p on edge 0 (else 1), q on edge 2 (else 1), then ordered along a.
+                if c0_:
+                    pa, pb = _crossing(s0, s1, a0, a1, b0, b1)
+                    p_own = own0
+                else:
+                    pa, pb = _crossing(s1, s2, a1, a2, b1, b2)
+                    p_own = own1
+                if c2_:
+                    qa, qb = _crossing(s2, s0, a2, a0, b2, b0)
+                    q_own = own2
+                else:
+                    qa, qb = _crossing(s1, s2, a1, a2, b1, b2)
+                    q_own = own1
+                if qa < pa:
+                    pa, pb, qa, qb = qa, qb, pa, pb
+                    p_own, q_own = q_own, p_own
+                if qa < box_lo or pa > box_hi:
+                    continue
+                da, db = qa - pa, qb - pb
+                l2 = da * da + db * db
+                seg_len = math.sqrt(l2)
+                inv = 1.0 / (seg_len if seg_len > _EPS else 1.0)
+                na, nb = -db * inv, da * inv
+                tie = 0.0 if k == 1 else _TIE
+                if not sweep:
+                    if max(pb, qb) + r < low_best - 1e-9:
+                        continue
+                    # Highest centre of a circle at abscissa oa resting on the segment: face, then vertices.
+                    A = oa
+                    ta_ = A - r * na
+                    sb = -math.inf
+                    if nb > _EPS and ta_ >= pa and ta_ <= qa:
+                        sb = pb + (r - na * (A - pa)) / nb
+                    sa, sbb = ta_, sb - r * nb
+                    for e in range(2):
+                        if not (p_own if e == 0 else q_own):
+                            continue
+                        ea, eb = (pa, pb) if e == 0 else (qa, qb)
+                        dx = ea - A
+                        if abs(dx) <= r:
+                            cand = eb + math.sqrt(max(r * r - dx * dx, 0.0))
+                            if cand > sb:
+                                sb, sa, sbb = cand, ea, eb
+                    low_best = max(low_best, sb)
+                    key = sb - tie
+                    if key > low_key:
+                        low_key = key
+                        best[0], best[1], best[2] = sa, sbb, float(k)
+                    continue
+                # Sweep: the segment must come within reach of the arc's middle and cross the ring about the pivot.
+                w_a, w_b = m_a - pa, m_b - pb
+                tt = _clip((w_a * da + w_b * db) / max(l2, _EPS * _EPS), 0.0, 1.0)
+                ga, gb = w_a - tt * da, w_b - tt * db
+                if ga * ga + gb * gb > reach2:
+                    continue
+                po_a, po_b, qo_a, qo_b = pa - oa, pb - ob, qa - oa, qb - ob
+                if max(po_a * po_a + po_b * po_b, qo_a * qo_a + qo_b * qo_b) < ring_lo2:
+                    continue
+                if not blocked:
+                    # The circle at the start of the sweep overlaps the segment.
+                    ga = max(max(min(pa, qa) - start_a, start_a - max(pa, qa)), 0.0)
+                    gb = max(max(min(pb, qb) - start_b, start_b - max(pb, qb)), 0.0)
+                    if ga * ga + gb * gb < clear2:
+                        va, vb = start_a - pa, start_b - pb
+                        tt = _clip((va * da + vb * db) / max(l2, _EPS * _EPS), 0.0, 1.0)
+                        ga, gb = start_a - pa - tt * da, start_b - pb - tt * db
+                        if math.sqrt(ga * ga + gb * gb) < clear:
+                            blocked = True
+                for e in range(3):
+                    if e == 0:
+                        # Tangency with the segment's line, the tangency point within the segment (and within the
+                        # tangency points of the arc's centres).
+                        if not seg_len > _EPS:
+                            continue
+                        shift = r * na
+                        if centre_hi - shift < pa - 2e-12 or centre_lo - shift > qa + 2e-12:
+                            continue
+                        ratio = (r - (na * (oa - pa) + nb * (ob - pb))) / length
+                        if not abs(ratio) <= 1.0:
+                            continue
+                        root = math.sqrt(max(1.0 - ratio * ratio, 0.0))
+                        ux = ratio * na - direction * root * nb
+                        uy = ratio * nb + direction * root * na
+                        ca = oa + length * ux - r * na
+                        if not (ca >= pa - 1e-12 and ca <= qa + 1e-12):
+                            continue
+                        cb = ob + length * uy - r * nb
+                    else:
+                        if not (p_own if e == 1 else q_own):
+                            continue
+                        ca, cb = (pa, pb) if e == 1 else (qa, qb)
+                        if (ca - m_a) * (ca - m_a) + (cb - m_b) * (cb - m_b) > reach2:
+                            continue
+                        dxa, dxb = ca - oa, cb - ob
+                        rho2 = dxa * dxa + dxb * dxb
+                        if rho2 < ring_lo2 or rho2 > ring_hi2:
+                            continue
+                        rho = math.sqrt(rho2)
+                        cosv = (length * length + rho * rho - r * r) / max(2.0 * length * rho, _EPS)
+                        if not (abs(cosv) <= 1.0 and rho > 0.0):
+                            continue
+                        root = math.sqrt(max(1.0 - cosv * cosv, 0.0))
+                        inv_rho = 1.0 / rho
+                        ex, ey = dxa * inv_rho, dxb * inv_rho
+                        ux = ex * cosv + direction * root * ey
+                        uy = ey * cosv - direction * root * ex
+                    dot = cu * ux + su * uy
+                    cross = direction * (cu * uy - su * ux)
+                    denom = abs(dot) + abs(cross)
+                    p = cross / denom if denom > 0.0 else 0.0
+                    if dot >= 0.0:
+                        if cross < 0.0:
+                            p = 4.0 + p
+                    else:
+                        p = 2.0 - p
+                    if p > p_best + _PSEUDO_MARGIN:
+                        continue
+                    p_best = min(p_best, p)
+                    if count == pend.shape[0]:
+                        t_min, key_min = _flush(pend, count, p_best, t_min, key_min, best)
+                        count = 0
+                    pend[count, 0], pend[count, 1], pend[count, 2] = p, cross, dot
+                    pend[count, 3], pend[count, 4], pend[count, 5], pend[count, 6] = ca, cb, float(k), tie
+                    count += 1
+    if not use_list:
+        c[_C_N], c[_C_MODE], c[_C_SPAN], c[_C_THETA] = float(n_list), float(mode), span, theta
+        c[_C_P], c[_C_B], c[_C_ALO], c[_C_AHI], c[_C_MA] = d_side, b_c, box_lo, box_hi, m_a
     if not sweep:
         return low_best, False, False
     t_min, key_min = _flush(pend, count, p_best, t_min, key_min, best)
     found = t_min <= span
-    phi = up + direction * (t_min if found else 0.0)
-    return phi, found and not blocked, blocked
+    angle = up + direction * (t_min if found else 0.0)
+    return angle, found and not blocked, blocked
 
 
 # ---------------------------------------------------------------------------------------------------- sides
@@ -447,8 +579,8 @@ _S_MA, _S_MB, _S_PHIF, _S_PHIR, _S_T1, _S_T2, _S_BA, _S_BB, _S_PA, _S_PB, _S_FA,
 _S_WIDTH = 24
 
 
-def _sweep_pair(hm, tp, g, fr, d_sides, sol, col_a, col_b, length, phi_up, direction, col_phi, use_prev, rows,
-                pend, out):
+def _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, col_a, col_b, length, phi_up, direction, col_phi, use_prev,
+                work, out):
     """Both sides' sweeps about (sol[s, col_a], sol[s, col_b]) into ``out[s]`` (angle, found, blocked, contact a,
     b, plane) as ``_SideSolver._sweep``: narrow about the previous angles sol[s, col_phi] when ``use_prev``, both
     sides again over the full range when either narrow search fails."""
@@ -462,8 +594,9 @@ def _sweep_pair(hm, tp, g, fr, d_sides, sol, col_a, col_b, length, phi_up, direc
             n_up = prev - direction * _NARROW
             oa, ob = sol[s, col_a], sol[s, col_b]
             lo, hi = _arc_range(oa, length, n_up, prev + direction * _NARROW, r)
-            res = _scan(1, hm, tp, g, fr, d_sides[s], lo, hi, oa, ob, length, n_up, direction, 2.0 * _NARROW,
-                        rows, pend, out[s, 3:])
+            res = _scan(1, hm, tp, g, fr, theta, d_sides[s], lo, hi, oa, ob, length, n_up, direction,
+                        2.0 * _NARROW, work.rows, work.tv, work.pend, out[s, 3:], 3 * s + (1 if col_phi == _S_PHIF else 2),
+                        work.lists, work.rec)
             out[s, 0], out[s, 1], out[s, 2] = res[0], 1.0 if res[1] else 0.0, 1.0 if res[2] else 0.0
             if not res[1]:
                 retry = True
@@ -472,20 +605,21 @@ def _sweep_pair(hm, tp, g, fr, d_sides, sol, col_a, col_b, length, phi_up, direc
         for s in range(2):
             oa, ob = sol[s, col_a], sol[s, col_b]
             lo, hi = _arc_range(oa, length, phi_up, phi_up + direction * span, r)
-            res = _scan(1, hm, tp, g, fr, d_sides[s], lo, hi, oa, ob, length, phi_up, direction, span, rows, pend,
-                        out[s, 3:])
+            res = _scan(1, hm, tp, g, fr, theta, d_sides[s], lo, hi, oa, ob, length, phi_up, direction, span,
+                        work.rows, work.tv, work.pend, out[s, 3:], 3 * s + (1 if col_phi == _S_PHIF else 2), work.lists,
+                        work.rec)
             out[s, 0], out[s, 1], out[s, 2] = res[0], 1.0 if res[1] else 0.0, 1.0 if res[2] else 0.0
 
 
-def _solve_sides(hm, tp, g, fr, d, a_right, a_left, use_prev, rows, pend, sol, sweep):
+def _solve_sides(hm, tp, g, fr, theta, d, a_right, a_left, use_prev, work, sol, sweep):
     """Planar linkage solution of both sides for a roll (in ``fr``) and right plane offset ``d``, as
     ``_SideSolver.solve``; ``use_prev``: narrow sweeps about the angles already in ``sol``."""
     r = g[_G_R]
     d_sides = (d, d + g[_G_TRACK])
     for s in range(2):
         a_mid = a_right if s == 0 else a_left
-        res = _scan(0, hm, tp, g, fr, d_sides[s], a_mid - r, a_mid + r, a_mid, 0.0, 0.0, 0.0, 0.0, 0.0, rows, pend,
-                    sweep[s, 3:])
+        res = _scan(0, hm, tp, g, fr, theta, d_sides[s], a_mid - r, a_mid + r, a_mid, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    work.rows, work.tv, work.pend, sweep[s, 3:], 3 * s, work.lists, work.rec)
         mb = res[0]
         status = _OK
         if not math.isfinite(mb):
@@ -496,8 +630,8 @@ def _solve_sides(hm, tp, g, fr, d, a_right, a_left, use_prev, rows, pend, sol, s
         sol[s, _S_STATUS] = float(status)
     # Front wheel: the bogie turned about the middle wheel (2-10).
     up_f = (g[_G_T2NOM] + g[_G_BOGIE_PHI0]) + _SWEEP_HALF
-    _sweep_pair(hm, tp, g, fr, d_sides, sol, _S_MA, _S_MB, g[_G_BOGIE_LEN], up_f, -1.0, _S_PHIF, use_prev, rows,
-                pend, sweep)
+    _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, _S_MA, _S_MB, g[_G_BOGIE_LEN], up_f, -1.0, _S_PHIF, use_prev,
+                work, sweep)
     for s in range(2):
         if sol[s, _S_STATUS] == _OK:
             if sweep[s, 2] != 0.0:
@@ -513,8 +647,8 @@ def _solve_sides(hm, tp, g, fr, d, a_right, a_left, use_prev, rows, pend, sol, s
         sol[s, _S_BB] = sol[s, _S_MB] + g[_G_L3] * math.sin(theta2)
     # Rear wheel: the rocker turned about the bogie pivot (2-11).
     up_r = (g[_G_T1NOM] + g[_G_ROCKER_PHI0]) - _SWEEP_HALF
-    _sweep_pair(hm, tp, g, fr, d_sides, sol, _S_BA, _S_BB, g[_G_ROCKER_LEN], up_r, 1.0, _S_PHIR, use_prev, rows,
-                pend, sweep)
+    _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, _S_BA, _S_BB, g[_G_ROCKER_LEN], up_r, 1.0, _S_PHIR, use_prev,
+                work, sweep)
     for s in range(2):
         if sol[s, _S_STATUS] == _OK:
             if sweep[s, 2] != 0.0:
@@ -536,6 +670,11 @@ def _solve_sides(hm, tp, g, fr, d, a_right, a_left, use_prev, rows, pend, sol, s
 
 
 # ---------------------------------------------------------------------------------------------------- closure
+#: Scratch arrays of a kernel call: the vertex rows of a window, the facets a scan searches, pending sweep
+#: candidates, and the facet lists of the six query slots with their records.
+_Work = collections.namedtuple("_Work", "rows tv pend lists rec")
+
+
 def _solve3(m, f, out):
     """m x = f for one 3 x 3 system by Cramer's rule (``kinematics._solve3``) into ``out``; returns det."""
     a, b, c = m[0, 0], m[0, 1], m[0, 2]
@@ -674,8 +813,8 @@ def _assemble(hm, tp, g, yaw, theta, d, sol, status, residual, iterations, fr, o
             of[c] = math.nan
 
 
-def _solve_pose(hm, tp, g, x, y, yaw, tol, max_iter, init, of, oi, rows, pend, sol, sweep, fr, jac, jac_now,
-                u_prev, f_prev, f_now, u_now, step):
+def _solve_pose(hm, tp, g, x, y, yaw, tol, max_iter, init, of, oi, work, sol, sweep, fr, jac, jac_now, u_prev,
+                f_prev, f_now, u_now, step):
     """One pose, as ``kinematics._solve_chunk`` does for each of its poses; ``init`` (N_STATE,) holds a warm start
     (NaN: not given)."""
     r, w = g[_G_R], g[_G_TRACK]
@@ -714,6 +853,7 @@ def _solve_pose(hm, tp, g, x, y, yaw, tol, max_iter, init, of, oi, rows, pend, s
     for k in range(7, N_STATE):
         warm_jac = warm_jac and math.isfinite(init[k])
     sol[:, :] = 0.0
+    work.rec[:, _C_N] = -1.0
     if warm:
         sol[0, _S_PHIF], sol[1, _S_PHIF], sol[0, _S_PHIR], sol[1, _S_PHIR] = init[3], init[4], init[5], init[6]
     residual = math.inf
@@ -724,7 +864,7 @@ def _solve_pose(hm, tp, g, x, y, yaw, tol, max_iter, init, of, oi, rows, pend, s
     for it in range(max_iter if inside else 0):
         _frames(yaw, theta, fr)
         cr, sr = fr[2], fr[3]
-        _solve_sides(hm, tp, g, fr, d, a_in, a_left, warm or it > 0, rows, pend, sol, sweep)
+        _solve_sides(hm, tp, g, fr, theta, d, a_in, a_left, warm or it > 0, work, sol, sweep)
         e_a = sol[1, _S_PA] - sol[0, _S_PA]
         e_b = sol[1, _S_PB] - sol[0, _S_PB]
         e_eta = d * cr - sol[0, _S_MB] * sr - eta_in
@@ -787,8 +927,8 @@ def _solve_pose(hm, tp, g, x, y, yaw, tol, max_iter, init, of, oi, rows, pend, s
 def solve_batch(hm, tp, g, x, y, yaw, tol, max_iter, init, out_f, out_i):
     """Solve the poses (x, y, yaw) (N,) into out_f (N, N_FLOAT) and out_i (N, N_INT); ``init`` (N, N_STATE) or
     (0, N_STATE) holds warm starts (NaN: not given)."""
-    rows = np.empty((6, hm.shape[1] + 1))
-    pend = np.empty((32, 7))
+    work = _Work(np.empty((6, hm.shape[1] + 1)), np.empty((_BLOCK, 10)), np.empty((32, 7)),
+                 np.empty((6, _LIST_CAP), dtype=np.int64), np.full((6, _C_WIDTH), -1.0))
     sol = np.zeros((2, _S_WIDTH))
     sweep = np.zeros((2, 6))
     fr = np.zeros(4)
@@ -798,13 +938,13 @@ def solve_batch(hm, tp, g, x, y, yaw, tol, max_iter, init, out_f, out_i):
     none = np.full(N_STATE, np.nan)
     for i in range(x.shape[0]):
         start = init[i] if init.shape[0] > 0 else none
-        _solve_pose(hm, tp, g, x[i], y[i], yaw[i], tol, max_iter, start, out_f[i], out_i[i], rows, pend, sol, sweep,
-                    fr, jac, jac_now, vec[0], vec[1], vec[2], vec[3], vec[4])
+        _solve_pose(hm, tp, g, x[i], y[i], yaw[i], tol, max_iter, start, out_f[i], out_i[i], work, sol, sweep, fr,
+                    jac, jac_now, vec[0], vec[1], vec[2], vec[3], vec[4])
 
 
 # ---------------------------------------------------------------------------------------------------- compiling
 _FUNCTIONS = ("_height", "_inside", "_clip", "_facet_normal", "_window", "_eta_range", "_arc_range", "_row_values",
-              "_crossing", "_flush", "_scan", "_sweep_pair", "_solve_sides", "_solve3", "_frames", "_footprint_inside", "_point",
+              "_crossing", "_flush", "_vertex", "_region", "_list_valid", "_scan", "_sweep_pair", "_solve_sides", "_solve3", "_frames", "_footprint_inside", "_point",
               "_assemble", "_solve_pose", "solve_batch")
 _state: dict = {}
 

@@ -216,7 +216,7 @@ def test_step_under_front_wheel_gives_bogie_angle_of_plane_geometry(geometry, co
     check_contacts(t, geometry, p)
 
 
-def test_wheel_against_a_step_face_rests_on_it_without_sinking(geometry):
+def test_wheel_against_a_step_face_rests_on_it_without_sinking(geometry, solve_path):
     """Exact contact: a front wheel pushed against a step touches its face or edge; it never sinks into it."""
     r = geometry.wheel_radius_m
     size = _map_size(geometry)
@@ -275,7 +275,7 @@ def rough_cases():
     return geometry, t, x, y, yaw
 
 
-def test_thousand_random_poses_on_rough_terrain(rough_cases):
+def test_thousand_random_poses_on_rough_terrain(rough_cases, solve_path):
     geometry, t, x, y, yaw = rough_cases
     batch = solve_posture_batch(t, geometry, x, y, yaw)
     assert np.all(batch.status == PostureStatus.OK), np.bincount(batch.status)
@@ -373,7 +373,7 @@ def test_rotation_helpers():
 
 
 @pytest.mark.parametrize("course", ["step_then_slope", "ditch", "mars"])
-def test_traverse_of_named_courses_touches_without_sinking(course):
+def test_traverse_of_named_courses_touches_without_sinking(course, solve_path):
     """Along the thesis's courses every solved posture rests on the ground (exact contact)."""
     g = preset("fsrl")
     if course == "step_then_slope":
