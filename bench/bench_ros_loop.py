@@ -171,9 +171,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--rate-hz", type=float, default=50.0, help="control rate of both runs, Hz")
-    p.add_argument("--lockstep-sim-s", type=float, default=60.0, help="simulated seconds of the lockstep run")
+    p.add_argument("--lockstep-sim-s", type=float, default=60.0,
+                   help="simulated seconds of the lockstep run (0: none)")
     p.add_argument("--realtime-s", type=float, default=300.0, help="wall seconds of the real-time run")
     p.add_argument("--controller", default="fuzzy", help="traction controller: fuzzy, pi or off")
+    p.add_argument("--estimator-rate-hz", type=float, default=None,
+                   help="rate_hz of the posture and force estimators (default: the stack's)")
+    p.add_argument("--contact-model", choices=("exact", "plane"), default=None,
+                   help="the estimators' contact model (default: the stack's)")
     p.add_argument("--executors", default=None,
                    help="comma-separated ROVER_EXECUTOR values of the lockstep runs; the first is also the "
                         "real-time run's (default: the nodes' default executor, then single_threaded)")
@@ -193,14 +198,18 @@ def main(argv=None) -> int:
     from rover_nodes.stack import StackOptions
 
     default_discovery_range()                    # this process's probe and every node it starts
+    estimators = {name: value for name, value in (("estimator_rate_hz", args.estimator_rate_hz),
+                                                  ("contact_model", args.contact_model)) if value is not None}
+    shown = StackOptions(**estimators)
+    print(f"estimators: rate_hz {shown.estimator_rate_hz:g}, contact model {shown.contact_model}", flush=True)
     ok = True
     # 1. Lockstep, once per executor.
     rtfs = {}
-    for executor in args.executors:
+    for executor in args.executors if args.lockstep_sim_s > 0 else ():
         with _probe_session() as probe:
             run_dir = Path(tempfile.mkdtemp(prefix=f"bench_lockstep_{executor}_"))
             opts = StackOptions(scenario="flat", controller=args.controller, lockstep=True,
-                                control_rate_hz=args.rate_hz, time_limit_s=None)
+                                control_rate_hz=args.rate_hz, time_limit_s=None, **estimators)
             procs = _start(opts, run_dir, {"on_finish": "reset"}, executor)
             try:
                 if not probe.spin_until(lambda: probe.sim_time() > 1.0, 60):
@@ -220,15 +229,16 @@ def main(argv=None) -> int:
             print("  CPU in lockstep: " + ", ".join(f"{name} {100 * (cpu1[name] - cpu0[name]) / (t1 - t0):.0f} %"
                                                     for name in procs), flush=True)
     default = args.executors[0]
-    ok &= rtfs[default] >= 10
-    for executor in args.executors[1:]:
-        print(f"  {default} / {executor}: {rtfs[default] / rtfs[executor]:.2f}x")
+    if rtfs:
+        ok &= rtfs[default] >= 10
+        for executor in args.executors[1:]:
+            print(f"  {default} / {executor}: {rtfs[default] / rtfs[executor]:.2f}x")
 
     # 2. Real time.
     with _probe_session() as probe:
         run_dir = Path(tempfile.mkdtemp(prefix="bench_realtime_"))
         opts = StackOptions(scenario="flat", controller=args.controller, lockstep=False, real_time_factor=1.0,
-                            control_rate_hz=args.rate_hz, time_limit_s=None)
+                            control_rate_hz=args.rate_hz, time_limit_s=None, **estimators)
         # Trials end at the goal (40 s on the flat course); the next one starts at once.
         probe.watch_loop()
         procs = _start(opts, run_dir, {"on_finish": "reset"}, default)

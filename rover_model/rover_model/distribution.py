@@ -76,6 +76,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rover_model import statics_kernel
 from rover_model.errors import StaticsError
 from rover_model.planar import SINGULAR_RTOL, PlanarSide, affine_solution
 
@@ -1243,8 +1244,12 @@ def torque_distribution(side: PlanarSide, force_x_n, force_z_n, moment_y_nm, *, 
     produced = np.zeros(bsize, dtype=bool)
     active = np.zeros((bsize, _NC), dtype=bool)
     conflicting = np.zeros((bsize, _NC), dtype=bool)
+    kernel = statics_kernel.compiled() if objective in statics_kernel.OBJECTIVE_CODES else None
+    if kernel is not None:
+        kernel(statics_kernel.OBJECTIVE_CODES[objective], *(np.require(a, requirements=("C", "W")) for a in (
+            matrix, offset, mu_f, tau_lim, w_t, tol, singular)), x_out, produced, feasible, active, conflicting)
     chunk = _CHUNK if objective == "traction" else _POWER_CHUNK
-    for start in range(0, bsize, chunk):
+    for start in range(0, bsize if kernel is None else 0, chunk):
         sl = slice(start, min(start + chunk, bsize))
         blk = _Side(matrix[sl], offset[sl], mu_f[sl], tau_lim[sl], w_t[sl], tol[sl])
         xp, found, conf = _power_optimum_fast(blk, conflicts=True)
