@@ -1,5 +1,5 @@
 """The compiled exact-contact kernel (rover_model.contact_kernel) against the numpy reference, warm starts, and
-the fallback to the reference."""
+the fallback of both compiled kernels (contact, torque distribution) to the reference."""
 
 from __future__ import annotations
 
@@ -149,10 +149,10 @@ def _run(code: str, **env) -> subprocess.CompletedProcess:
 
 def test_environment_switch_selects_the_reference():
     out = _run("""
-        from rover_model import contact_kernel, terrain
+        from rover_model import contact_kernel, statics_kernel, terrain
         from rover_model.geometry import preset
         from rover_model.kinematics import solve_posture
-        assert not contact_kernel.ENABLED and contact_kernel.compiled() is None
+        assert not contact_kernel.ENABLED and contact_kernel.compiled() is None and statics_kernel.compiled() is None
         p = solve_posture(terrain.flat(1.0, 1.0), preset("fsrl"), 0.5, 0.3, 0.0)
         print(p.closure_state is None, abs(p.roll_rad) < 1e-12)
     """, ROVER_MODEL_COMPILED="0")
@@ -167,15 +167,17 @@ def test_numba_failing_falls_back_to_the_reference(tmp_path):
     (stub / "__init__.py").write_text("def njit(*args, **kwargs):\n    raise RuntimeError('no compiler here')\n")
     out = _run("""
         import warnings
-        from rover_model import contact_kernel, terrain
+        from rover_model import contact_kernel, statics_kernel, terrain
         from rover_model.geometry import preset
         from rover_model.kinematics import solve_posture_batch
+        from rover_model.statics import solve_statics
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            assert contact_kernel.compiled() is None
-        assert any("numpy reference" in str(w.message) for w in caught), caught
-        b = solve_posture_batch(terrain.flat(1.0, 1.0), preset("fsrl"), [0.5, 0.6], [0.3, 0.3], 0.0)
-        print(b.ok.all())
+            assert contact_kernel.compiled() is None and statics_kernel.compiled() is None
+        assert sum("numpy reference" in str(w.message) for w in caught) == 2, caught
+        t, g = terrain.flat(1.0, 1.0), preset("fsrl")
+        b = solve_posture_batch(t, g, [0.5, 0.6], [0.3, 0.3], 0.0)
+        print(b.ok.all(), solve_statics(t, g, b, objective="traction").feasible.all())
     """, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["True"]
+    assert out.stdout.split() == ["True", "True"]

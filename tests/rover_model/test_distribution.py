@@ -396,6 +396,8 @@ def test_least_triple_from_the_linear_program_is_exact_where_certified():
 
 def test_public_results_equal_those_of_the_full_enumeration(monkeypatch):
     import rover_model.distribution as distribution
+    from rover_model import statics_kernel
+    monkeypatch.setattr(statics_kernel, "compiled", lambda: None)     # the numpy path's stages
     side, fx, fz, my, mu, tau = random_problems(9, 1500)
     kw = dict(mu=mu, tau_sat_nm=tau, power_weights_w_per_nm2=np.random.default_rng(9).uniform(0.5, 2.0, (1500, 3)))
     fast = {obj: torque_distribution(side, fx, fz, my, objective=obj, **kw) for obj in ("power", "thesis")}
@@ -489,6 +491,8 @@ def test_isolated_optimum_detection():
 def test_power_tie_break_among_least_ratio_distributions(monkeypatch, oracle_cases):
     # Force the refinement on every side: t* must not change (beyond the tolerance) and power cannot rise.
     import rover_model.distribution as distribution
+    from rover_model import statics_kernel
+    monkeypatch.setattr(statics_kernel, "compiled", lambda: None)     # the numpy path's refinement
     side, fx, fz, my, mu, tau, _, traction = oracle_cases
     sub = np.arange(200)
     monkeypatch.setattr(distribution, "_isolated", lambda a, c, line, tol, x: np.zeros(x.shape[0], dtype=bool))
