@@ -44,7 +44,7 @@ from rover_model.geometry import RoverGeometry
 from rover_model.kinematics import Posture, PostureBatch
 from rover_model.mass import rover_center_of_mass
 from rover_model.motor import FSRL_MOTORS, MotorParams
-from rover_model.planar import PlanarSide
+from rover_model.planar import PlanarResponse, PlanarSide, compiled_side_response, planar_response_one
 from rover_model.planar import planar_response as _planar_response
 from rover_model.stability import EARTH_GRAVITY_M_S2
 
@@ -487,9 +487,13 @@ def planar_response(geometry: RoverGeometry, posture, torques_nm, *, mu_static=0
         return _wheel_values(name, value, n).reshape(n, 2, 3)
 
     inertia = None if wheel_inertia_kgm2 is None else per_side("wheel_inertia_kgm2", wheel_inertia_kgm2)
-    resp = _planar_response(loads.sides, tau.reshape(n, 2, 3), loads.force_z_n, loads.moment_y_nm,
-                            mu_static=per_side("mu_static", mu_static), mu_dynamic=per_side("mu_dynamic", mu_dynamic),
-                            wheel_inertia_kgm2=inertia)
+    mu_s, mu_d = per_side("mu_static", mu_static), per_side("mu_dynamic", mu_dynamic)
+    if single and compiled_side_response() is not None:
+        resp = _one_posture_response(loads, tau.reshape(2, 3), mu_s[0], mu_d[0], None if inertia is None else
+                                     inertia[0])
+    else:
+        resp = _planar_response(loads.sides, tau.reshape(n, 2, 3), loads.force_z_n, loads.moment_y_nm,
+                                mu_static=mu_s, mu_dynamic=mu_d, wheel_inertia_kgm2=inertia)
     net = loads.input_force_n[:, 0] - resp.body_force_x_n.sum(-1)
     values = dict(
         normal_forces_n=resp.normal_forces_n.reshape(n, 6), traction_forces_n=resp.traction_forces_n.reshape(n, 6),
@@ -501,6 +505,26 @@ def planar_response(geometry: RoverGeometry, posture, torques_nm, *, mu_static=0
     if single:
         values = {k: (_single(v) if v is not None else None) for k, v in values.items()}
     return RoverResponse(loads=loads, **values)
+
+
+def _one_posture_response(loads: SideLoads, tau, mu_s, mu_d, inertia) -> PlanarResponse:
+    """:func:`rover_model.planar.planar_response` of the two sides of one posture (batch shape (1, 2)) by
+    :func:`rover_model.planar.planar_response_one` (the compiled side search, the same answers), without the
+    batch path's array overhead."""
+    sides = loads.sides
+    radius = np.broadcast_to(sides.wheel_radius_m, (1, 2))
+    out = [planar_response_one(sides.contact_points_m[0, s], sides.contact_angles_rad[0, s],
+                               sides.bogie_pivot_m[0, s], sides.rocker_pivot_m[0, s], radius[0, s], tau[s], loads.force_z_n[0, s], loads.moment_y_nm[0, s], mu_s[s], mu_d[s],
+                               None if inertia is None else inertia[s]) for s in range(2)]
+    return PlanarResponse(
+        normal_forces_n=np.array([[o.normal_forces_n for o in out]]),
+        traction_forces_n=np.array([[o.traction_forces_n for o in out]]),
+        wheel_states=np.array([[o.wheel_states for o in out]], dtype=np.int8),
+        wheel_angular_acceleration_rad_s2=None if inertia is None else np.array(
+            [[o.wheel_angular_acceleration_rad_s2 for o in out]]),
+        body_force_x_n=np.array([[o.body_force_x_n for o in out]]),
+        unbalanced_moment_nm=np.array([[o.unbalanced_moment_nm for o in out]]),
+        consistent=np.array([[o.consistent for o in out]]), n_consistent=None)
 
 
 def path_energy(postures: PostureBatch, statics: StaticsResult, speed_m_s: float) -> tuple[float, float]:

@@ -85,3 +85,31 @@ def test_compiled_statics_of_a_posture_batch_equal_the_reference(monkeypatch):
                  "power_w", "max_slip_ratio"):
         assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12, atol=1e-12, equal_nan=True,
                         err_msg=name)
+
+
+@pytest.mark.parametrize("inertia", [None, 2e-4])
+def test_one_posture_response_is_the_batch_row(inertia):
+    """planar_response of one posture goes through the compiled side search: the batch's answers, bit for bit."""
+    from rover_model.statics import planar_response
+
+    g = preset("fsrl")
+    t = terrain_mod.random_rough(rms_height_m=0.01, correlation_length_m=0.1, seed=3, length_m=3.0, width_m=3.0,
+                                 spacing_m=g.wheel_radius_m / 2)
+    rng = np.random.default_rng(3)
+    batch = solve_posture_batch(t, g, rng.uniform(0.5, 2.5, 120), rng.uniform(0.5, 2.5, 120),
+                                rng.uniform(-math.pi, math.pi, 120))
+    tau = rng.uniform(-0.5, 0.8, (120, 6))
+    kw = dict(mu_static=rng.uniform(0.3, 0.8, 6), mu_dynamic=0.25, wheel_inertia_kgm2=inertia)
+    rows = planar_response(g, batch, tau, **kw)
+    states = set()
+    for i in np.flatnonzero(batch.ok):
+        one = planar_response(g, batch.posture(int(i)), tau[i], **kw)
+        for name in ("normal_forces_n", "traction_forces_n", "wheel_states", "side_force_x_n", "net_force_x_n",
+                     "acceleration_m_s2", "consistent", "wheel_angular_acceleration_rad_s2"):
+            value = getattr(one, name)
+            if name == "wheel_angular_acceleration_rad_s2" and inertia is None:
+                assert value is None
+                continue
+            assert np.array_equal(value, getattr(rows, name)[i]), name
+        states.update(one.wheel_states.tolist())
+    assert len(states) >= 3                      # sticking, slipping and lifted wheels among them
