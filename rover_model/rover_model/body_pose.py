@@ -80,7 +80,8 @@ def heading_rotation(yaw_rad: float) -> np.ndarray:
 
 def solve_posture_at_body(terrain: Terrain, geometry: RoverGeometry, body_x_m: float, body_y_m: float,
                           yaw_rad: float, *, contact: str = "exact", offset_guess_m=None,
-                          tolerance_m: float = BODY_TOLERANCE_M, max_solves: int = MAX_SOLVES) -> BodyPosture:
+                          tolerance_m: float = BODY_TOLERANCE_M, max_solves: int = MAX_SOLVES,
+                          previous: Posture | None = None) -> BodyPosture:
     """The posture whose body centre lies at a given horizontal position.
 
     :func:`rover_model.kinematics.solve_posture` is posed at the right middle wheel's centre ``w``.  This solves
@@ -112,6 +113,11 @@ def solve_posture_at_body(terrain: Terrain, geometry: RoverGeometry, body_x_m: f
         Body position match sought (each axis), m.
     max_solves : int, optional
         Most kinematic solves of each iteration.
+    previous : rover_model.kinematics.Posture, optional
+        The posture at a nearby pose (the previous :attr:`BodyPosture.posture` of a moving rover): the first
+        kinematic solve starts from it (``solve_posture``'s warm start), each later one from the last (exact
+        contact; several times faster, the posture found is the cold start's to within its closure tolerance).
+        Without it every solve starts cold.
 
     Returns
     -------
@@ -134,11 +140,12 @@ def solve_posture_at_body(terrain: Terrain, geometry: RoverGeometry, body_x_m: f
     nominal = np.asarray(geometry.body_center_nominal_m()[:2], dtype=float)
     offsets = [nominal] if offset_guess_m is None else [np.asarray(offset_guess_m, dtype=float), nominal]
     solves = [0]                   # kinematic solves so far (every attempt counts)
+    last = [previous, previous is not None]     # the warm start of the next kinematic solve; whether to chain
     failure: RoverModelError | None = None
     for offset in offsets:
         try:
             found = _match_body(terrain, geometry, target, yaw, target - rot @ offset, contact, tolerance_m,
-                                max_solves, solves)
+                                max_solves, solves, last)
         except (OffMapError, PostureError) as error:
             failure = failure if isinstance(failure, PostureError) else error
             continue
@@ -164,7 +171,7 @@ def solve_posture_at_body(terrain: Terrain, geometry: RoverGeometry, body_x_m: f
     for root in sorted(roots, key=lambda r: abs(r - preferred)):
         try:
             found = _match_body(terrain, geometry, target, yaw, base + root * heading, contact, tolerance_m,
-                                max_solves, solves)
+                                max_solves, solves, last)
         except (OffMapError, PostureError) as error:
             failure = error
             continue
@@ -180,14 +187,18 @@ def _body_posture(found, rot: np.ndarray, solves: int) -> BodyPosture:
                        offset_m=rot.T @ (posture.body_position_m[:2] - w))
 
 
-def _match_body(terrain, geometry, target, yaw, w0, contact, tolerance_m, max_solves, counter):
+def _match_body(terrain, geometry, target, yaw, w0, contact, tolerance_m, max_solves, counter, last):
     """Broyden's iteration on the wheel position ``w`` for ``body(w) = target``: (posture, error, w).
 
-    ``counter[0]`` is increased by the number of kinematic solves.
+    ``counter[0]`` is increased by the number of kinematic solves; ``last[0]`` is the posture the next solve
+    starts from (None: a cold start), the last one solved afterwards when ``last[1]``.
     """
     def solve(w: np.ndarray) -> tuple[Posture, np.ndarray]:
         counter[0] += 1
-        p = solve_posture(terrain, geometry, float(w[0]), float(w[1]), yaw, contact=contact)
+        p = solve_posture(terrain, geometry, float(w[0]), float(w[1]), yaw, contact=contact,
+                          previous=last[0] if contact == "exact" else None)
+        if last[1]:
+            last[0] = p
         return p, target - p.body_position_m[:2]
 
     w = np.asarray(w0, dtype=float)

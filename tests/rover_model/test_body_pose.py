@@ -112,3 +112,17 @@ def test_refusals(course):
                        ((0.3, 0.4, math.nan), "yaw_rad")):
         with pytest.raises(PostureError, match=f"{name} must be finite"):
             solve_posture_at_body(terrain, geometry, *args)
+
+
+def test_a_warm_start_follows_the_rover(course):
+    """Given the previous posture the solves start from it: the same postures to the closure tolerance."""
+    geometry, terrain = course
+    previous = None
+    for x in np.linspace(0.5, 0.62, 25):       # onto the step
+        ref = solve_posture(terrain, geometry, x, 0.30, 0.02)
+        got = solve_posture_at_body(terrain, geometry, *ref.body_position_m[:2], 0.02, previous=previous,
+                                    offset_guess_m=None if previous is None else got.offset_m)
+        assert got.body_residual_m <= BODY_TOLERANCE_M
+        assert_allclose(got.posture.wheel_centers_m, ref.wheel_centers_m, atol=2e-8, rtol=0)
+        assert_allclose(got.posture.suspension_angles_rad, ref.suspension_angles_rad, atol=2e-7, rtol=0)
+        previous = got.posture
