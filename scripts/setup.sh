@@ -9,7 +9,8 @@
 #   4. the colcon workspace ros_ws/ built with the venv's colcon
 #      (--symlink-install), which gives the ament index and the `ros2 run`
 #      layout install/<pkg>/lib/<pkg>/<executable>;
-#   5. the simulator's compiled control period (numba) built into numba's cache.
+#   5. the compiled kernels (numba) built into numba's cache (__pycache__ beside their modules): the simulator's
+#      control period, the exact-contact posture solve and the torque distribution.
 #
 # Steps 2, 4 and 5 are skipped when their stamp file holds the hash of the same
 # inputs (requirements.txt and the interpreter for step 2; the package manifests,
@@ -142,17 +143,26 @@ else
     say "ros_ws up to date"
 fi
 
-# --- 5. the simulator's compiled control period ---------------------------------
-# numba compiles it on first use (about 10 s) into its on-disk cache; do it once here, not in the first test or
-# node that runs, and again only when the compiled code or the requirements change.
+# --- 5. the compiled kernels -------------------------------------------------------
+# numba compiles them on first use (about a minute together) into its on-disk cache, __pycache__ beside each
+# module; do it once here, not in the first test or node that runs, and again only when the compiled code or the
+# requirements change. A process then loads them in about a second. (ROVER_MODEL_COMPILED=0 at run time selects
+# rover_model's numpy reference; the cache is built whatever it says.)
 JIT_STAMP="$ROVER_VENV/.rover-compiled-step.sha256"
 jit_hash="$( { cat "$REQ_STAMP"; cat "$ROVER_ROOT/rover_model/rover_model/planar.py" \
+               "$ROVER_ROOT/rover_model/rover_model/contact_kernel.py" \
+               "$ROVER_ROOT/rover_model/rover_model/statics_kernel.py" \
                "$ROVER_ROOT/rover_traction/rover_traction/simulation.py"; } | hash_stdin )"
 if [ "$(cat "$JIT_STAMP" 2>/dev/null)" != "$jit_hash" ]; then
-    say "compiling the simulator's control period (numba cache)"
+    say "compiling the simulator's control period, the exact-contact posture and the torque distribution (numba cache)"
     start=$SECONDS
-    if ! "$ROVER_VENV/bin/python" -c "from rover_traction.simulation import _compiled_advance; _compiled_advance()"; then
-        die "the simulator's compiled step did not build"
+    if ! env -u ROVER_MODEL_COMPILED "$ROVER_VENV/bin/python" -c "
+from rover_traction.simulation import _compiled_advance
+from rover_model import contact_kernel, statics_kernel
+assert _compiled_advance() is not None, 'the simulator step'
+assert contact_kernel.compiled() is not None, 'the exact-contact posture kernel'
+assert statics_kernel.compiled() is not None, 'the torque distribution kernel'"; then
+        die "a compiled kernel did not build"
     fi
     printf '%s\n' "$jit_hash" >"$JIT_STAMP"
     say "compiled in $((SECONDS - start)) s"
