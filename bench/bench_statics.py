@@ -1,12 +1,16 @@
-"""Benchmark of the full quasi-static analysis: posture (2.4), statics with the power-optimal torques (3.2-3.4) and
-stability (3.5.1) for the planner's 30,000 poses, and how the thesis's 3.4.2 search compares with the optimum.
+"""Benchmark of the full quasi-static analysis: posture (2.4), statics (3.2-3.4) and stability (3.5.1) for the
+planner's 30,000 poses, and how the thesis's 3.4.2 search compares with the optimum.
+
+For each objective (``traction``: least largest slip ratio; ``power``: the winding-power optimum) it prints the
+time of posture + statics + stability of 30,000 poses on one core, the statics' numpy reference on a subset, and
+one pose at a time.
 
 Run from the repository root::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_statics.py [--poses 30000]
 
-Target (issue): posture, statics (power objective) and stability for 30,000 poses on rough terrain in at most 2 s
-on one core.
+Target (issue 14): exact-contact posture, statics with the traction objective and stability for 30,000 poses on
+rough terrain (rms 0.01 m, correlation 0.1 m) in at most 2 s on one core.
 """
 
 from __future__ import annotations
@@ -15,9 +19,11 @@ import argparse
 import math
 import sys
 import time
+from unittest import mock
 
 import numpy as np
 
+from rover_model import statics_kernel
 from rover_model import terrain as terrain_mod
 from rover_model.geometry import preset
 from rover_model.kinematics import solve_posture, solve_posture_batch
@@ -30,8 +36,10 @@ def main(argv=None) -> int:
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--poses", type=int, default=30000)
     p.add_argument("--scalar-poses", type=int, default=100)
-    p.add_argument("--contact", choices=("plane", "exact"), default="plane")
-    p.add_argument("--correlation-m", type=float, default=0.2)
+    p.add_argument("--contact", choices=("plane", "exact"), default="exact")
+    p.add_argument("--correlation-m", type=float, default=0.1)
+    p.add_argument("--reference-poses", type=int, default=1000, help="poses analysed by the numpy statics")
+    p.add_argument("--repeats", type=int, default=3, help="timing repeats (best kept)")
     p.add_argument("--mu", type=float, default=0.6)
     p.add_argument("--seed", type=int, default=7)
     args = p.parse_args(argv)
@@ -45,28 +53,48 @@ def main(argv=None) -> int:
     y = rng.uniform(t.y_min_m + margin, t.y_max_m - margin, n)
     yaw = rng.uniform(-math.pi, math.pi, n)
     print(f"bench_statics: {n} poses on {t.name}, contact '{args.contact}', mu {args.mu}")
-    t0 = time.perf_counter()
-    batch = solve_posture_batch(t, g, x, y, yaw, contact=args.contact)
-    t1 = time.perf_counter()
-    stat = solve_statics(t, g, batch, mu=args.mu, objective="power")
-    t2 = time.perf_counter()
-    stab = stability_margin(batch, g)
-    t3 = time.perf_counter()
-    total = t3 - t0
-    print(f"  posture {t1 - t0:.3f} s, statics (power) {t2 - t1:.3f} s, stability {t3 - t2:.3f} s: "
-          f"total {total:.3f} s ({total / n * 1e6:.1f} us/pose)")
-    print(f"  target 2.0 s: {'MET' if total <= 2.0 else 'MISSED'} (ratio {total / 2.0:.2f})")
-    print(f"  feasible {stat.feasible.mean() * 100:.1f} %, median power {np.nanmedian(stat.power_w) * 1e3:.2f} mW, "
-          f"min support margin {np.nanmin(stab.support_margin):.3f}")
-    # Scalar path and batch speed-up.
-    m = min(args.scalar_poses, n)
-    t4 = time.perf_counter()
-    for i in range(m):
-        pose = solve_posture(t, g, x[i], y[i], yaw[i], contact=args.contact)
-        solve_statics(t, g, pose, mu=args.mu)
-        stability_margin(pose, g)
-    scalar = (time.perf_counter() - t4) / m
-    print(f"  scalar (one pose at a time): {scalar * 1e3:.2f} ms/pose; batch speed-up {scalar / (total / n):.0f}x")
+    stat = None
+    for objective in ("traction", "power"):
+        best = None
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            batch = solve_posture_batch(t, g, x, y, yaw, contact=args.contact)
+            t1 = time.perf_counter()
+            result = solve_statics(t, g, batch, mu=args.mu, objective=objective)
+            t2 = time.perf_counter()
+            stab = stability_margin(batch, g)
+            t3 = time.perf_counter()
+            if best is None or t3 - t0 < best[3] - best[0]:
+                best = (t0, t1, t2, t3)
+        t0, t1, t2, t3 = best
+        total = t3 - t0
+        print(f"  {objective}: posture {t1 - t0:.3f} s, statics {t2 - t1:.3f} s, stability {t3 - t2:.3f} s: "
+              f"total {total:.3f} s ({total / n * 1e6:.1f} us/pose)")
+        if objective == "traction":
+            scaled = total * 30000 / n
+            print(f"    target 2.0 s for 30,000: {'MET' if scaled <= 2.0 else 'MISSED'} (ratio {scaled / 2.0:.2f})")
+        m = min(args.reference_poses, n)
+        sub = solve_posture_batch(t, g, x[:m], y[:m], yaw[:m], contact=args.contact)
+        with mock.patch.object(statics_kernel, "compiled", lambda: None):
+            r0 = time.perf_counter()
+            solve_statics(t, g, sub, mu=args.mu, objective=objective)
+            ref = time.perf_counter() - r0
+        print(f"    statics' numpy reference: {ref / m * 1e6:.0f} us/pose ({m} poses), the compiled "
+              f"{(t2 - t1) / n * 1e6:.1f} us/pose: {ref / m / ((t2 - t1) / n):.0f}x")
+        print(f"    feasible {result.feasible.mean() * 100:.1f} %, median power {np.nanmedian(result.power_w) * 1e3:.2f} mW, "
+              f"median max slip ratio {np.nanmedian(result.max_slip_ratio):.3f}, "
+              f"min support margin {np.nanmin(stab.support_margin):.3f}")
+        # Scalar path and batch speed-up.
+        k = min(args.scalar_poses, n)
+        t4 = time.perf_counter()
+        for i in range(k):
+            pose = solve_posture(t, g, x[i], y[i], yaw[i], contact=args.contact)
+            solve_statics(t, g, pose, mu=args.mu, objective=objective)
+            stability_margin(pose, g)
+        scalar = (time.perf_counter() - t4) / k
+        print(f"    scalar (one pose at a time): {scalar * 1e3:.2f} ms/pose; batch speed-up {scalar / (total / n):.0f}x")
+        if objective == "power":
+            stat = result
     # The thesis's search against the exact optimum, on the rover's own postures.
     heur = solve_statics(t, g, batch, mu=args.mu, objective="thesis")
     both = stat.feasible & heur.feasible
