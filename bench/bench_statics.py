@@ -81,8 +81,8 @@ def main(argv=None) -> int:
             ref = time.perf_counter() - r0
         print(f"    statics' numpy reference: {ref / m * 1e6:.0f} us/pose ({m} poses), the compiled "
               f"{(t2 - t1) / n * 1e6:.1f} us/pose: {ref / m / ((t2 - t1) / n):.0f}x")
-        print(f"    feasible {result.feasible.mean() * 100:.1f} %, median power {np.nanmedian(result.power_w) * 1e3:.2f} mW, "
-              f"median max slip ratio {np.nanmedian(result.max_slip_ratio):.3f}, "
+        print(f"    feasible {result.feasible.mean() * 100:.1f} %, median power "
+              f"{np.nanmedian(result.power_w) * 1e3:.2f} mW, median max slip ratio {np.nanmedian(result.max_slip_ratio):.3f}, "
               f"min support margin {np.nanmin(stab.support_margin):.3f}")
         # Scalar path and batch speed-up.
         k = min(args.scalar_poses, n)
@@ -92,7 +92,8 @@ def main(argv=None) -> int:
             solve_statics(t, g, pose, mu=args.mu, objective=objective)
             stability_margin(pose, g)
         scalar = (time.perf_counter() - t4) / k
-        print(f"    scalar (one pose at a time): {scalar * 1e3:.2f} ms/pose; batch speed-up {scalar / (total / n):.0f}x")
+        print(f"    scalar (one pose at a time): {scalar * 1e3:.2f} ms/pose; batch speed-up "
+              f"{scalar / (total / n):.0f}x")
         if objective == "power":
             stat = result
     # The thesis's search against the exact optimum, on the rover's own postures.

@@ -15,25 +15,21 @@ second iteration on.
 
 The kernel is compiled on first use into numba's on-disk cache (``__pycache__`` beside this file);
 ``scripts/setup.sh`` does it once. ``ROVER_MODEL_COMPILED=0`` in the environment, or numba failing to compile,
-selects the numpy reference instead (:func:`compiled` returns None).
+selects the numpy reference instead (:func:`compiled` returns None; :mod:`rover_model.jit`).
 """
 
 from __future__ import annotations
 
 import collections
 import math
-import os
-import warnings
 import weakref
 
 import numpy as np
 
-__all__ = ["ENABLED", "compiled", "geometry_vector", "terrain_vector", "solve_batch", "solve_one",
-           "N_STATE"]
+from rover_model import jit
 
-#: Whether rover_model uses its compiled kernels (False: the numpy reference); ``ROVER_MODEL_COMPILED=0`` in the
-#: environment sets it to False.
-ENABLED = os.environ.get("ROVER_MODEL_COMPILED", "1") != "0"
+__all__ = ["compiled", "geometry_vector", "terrain_vector", "solve", "solve_batch", "fields", "posture_values",
+           "N_STATE", "STATUS_COLUMN"]
 
 # Constants of rover_model.kinematics (the same values; kinematics checks them against its own at import).
 _SWEEP_HALF = math.radians(75.0)
@@ -586,6 +582,7 @@ def _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, col_a, col_b, length, phi_up
     sides again over the full range when either narrow search fails."""
     r = g[_G_R]
     span = 2.0 * _SWEEP_HALF
+    slot0 = 1 if col_phi == _S_PHIF else 2        # the front or rear sweep's facet list of each side
     retry = True
     if use_prev:
         retry = False
@@ -595,8 +592,8 @@ def _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, col_a, col_b, length, phi_up
             oa, ob = sol[s, col_a], sol[s, col_b]
             lo, hi = _arc_range(oa, length, n_up, prev + direction * _NARROW, r)
             res = _scan(1, hm, tp, g, fr, theta, d_sides[s], lo, hi, oa, ob, length, n_up, direction,
-                        2.0 * _NARROW, work.rows, work.tv, work.pend, out[s, 3:], 3 * s + (1 if col_phi == _S_PHIF else 2),
-                        work.lists, work.rec)
+                        2.0 * _NARROW, work.rows, work.tv, work.pend, out[s, 3:], slot0 + 3 * s, work.lists,
+                        work.rec)
             out[s, 0], out[s, 1], out[s, 2] = res[0], 1.0 if res[1] else 0.0, 1.0 if res[2] else 0.0
             if not res[1]:
                 retry = True
@@ -606,9 +603,21 @@ def _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, col_a, col_b, length, phi_up
             oa, ob = sol[s, col_a], sol[s, col_b]
             lo, hi = _arc_range(oa, length, phi_up, phi_up + direction * span, r)
             res = _scan(1, hm, tp, g, fr, theta, d_sides[s], lo, hi, oa, ob, length, phi_up, direction, span,
-                        work.rows, work.tv, work.pend, out[s, 3:], 3 * s + (1 if col_phi == _S_PHIF else 2), work.lists,
-                        work.rec)
+                        work.rows, work.tv, work.pend, out[s, 3:], slot0 + 3 * s, work.lists, work.rec)
             out[s, 0], out[s, 1], out[s, 2] = res[0], 1.0 if res[1] else 0.0, 1.0 if res[2] else 0.0
+
+
+def _take_sweep(sol, s, sweep, col_phi, col_contact):
+    """Side s's sweep result into its solution: the angle and contact, and BLOCKED or NO_CONTACT where the sweep
+    started in the ground or found none (unless the side failed before). Returns the angle."""
+    if sol[s, _S_STATUS] == _OK:
+        if sweep[s, 2] != 0.0:
+            sol[s, _S_STATUS] = float(_BLOCKED)
+        elif sweep[s, 1] == 0.0:
+            sol[s, _S_STATUS] = float(_NO_CONTACT)
+    sol[s, col_phi] = sweep[s, 0]
+    sol[s, col_contact], sol[s, col_contact + 1], sol[s, col_contact + 2] = sweep[s, 3], sweep[s, 4], sweep[s, 5]
+    return sweep[s, 0]
 
 
 def _solve_sides(hm, tp, g, fr, theta, d, a_right, a_left, use_prev, work, sol, sweep):
@@ -633,14 +642,7 @@ def _solve_sides(hm, tp, g, fr, theta, d, a_right, a_left, use_prev, work, sol, 
     _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, _S_MA, _S_MB, g[_G_BOGIE_LEN], up_f, -1.0, _S_PHIF, use_prev,
                 work, sweep)
     for s in range(2):
-        if sol[s, _S_STATUS] == _OK:
-            if sweep[s, 2] != 0.0:
-                sol[s, _S_STATUS] = float(_BLOCKED)
-            elif sweep[s, 1] == 0.0:
-                sol[s, _S_STATUS] = float(_NO_CONTACT)
-        phi_f = sweep[s, 0]
-        sol[s, _S_PHIF] = phi_f
-        sol[s, _S_FCA], sol[s, _S_FCB], sol[s, _S_FPL] = sweep[s, 3], sweep[s, 4], sweep[s, 5]
+        phi_f = _take_sweep(sol, s, sweep, _S_PHIF, _S_FCA)
         theta2 = phi_f - g[_G_BOGIE_PHI0]
         sol[s, _S_T2] = theta2
         sol[s, _S_BA] = sol[s, _S_MA] + g[_G_L3] * math.cos(theta2)
@@ -650,14 +652,7 @@ def _solve_sides(hm, tp, g, fr, theta, d, a_right, a_left, use_prev, work, sol, 
     _sweep_pair(hm, tp, g, fr, theta, d_sides, sol, _S_BA, _S_BB, g[_G_ROCKER_LEN], up_r, 1.0, _S_PHIR, use_prev,
                 work, sweep)
     for s in range(2):
-        if sol[s, _S_STATUS] == _OK:
-            if sweep[s, 2] != 0.0:
-                sol[s, _S_STATUS] = float(_BLOCKED)
-            elif sweep[s, 1] == 0.0:
-                sol[s, _S_STATUS] = float(_NO_CONTACT)
-        phi_r = sweep[s, 0]
-        sol[s, _S_PHIR] = phi_r
-        sol[s, _S_RCA], sol[s, _S_RCB], sol[s, _S_RPL] = sweep[s, 3], sweep[s, 4], sweep[s, 5]
+        phi_r = _take_sweep(sol, s, sweep, _S_PHIR, _S_RCA)
         theta1 = phi_r - g[_G_ROCKER_PHI0]
         sol[s, _S_T1] = theta1
         ba, bb = sol[s, _S_BA], sol[s, _S_BB]
@@ -944,34 +939,18 @@ def solve_batch(hm, tp, g, x, y, yaw, tol, max_iter, init, out_f, out_i):
 
 # ---------------------------------------------------------------------------------------------------- compiling
 _FUNCTIONS = ("_height", "_inside", "_clip", "_facet_normal", "_window", "_eta_range", "_arc_range", "_row_values",
-              "_crossing", "_flush", "_vertex", "_region", "_list_valid", "_scan", "_sweep_pair", "_solve_sides", "_solve3", "_frames", "_footprint_inside", "_point",
-              "_assemble", "_solve_pose", "solve_batch")
+              "_crossing", "_flush", "_vertex", "_region", "_list_valid", "_scan", "_sweep_pair", "_take_sweep",
+              "_solve_sides", "_solve3", "_frames", "_footprint_inside", "_point", "_assemble", "_solve_pose",
+              "solve_batch")
 _state: dict = {}
 
 
 def compiled():
-    """The numba-compiled :func:`solve_batch`, or None when disabled (``ENABLED``) or when numba is missing or
-    cannot compile it (with a warning); compiled or loaded from numba's cache once per process."""
+    """The numba-compiled :func:`solve_batch`, or None when disabled or when numba is missing or cannot compile it
+    (:func:`rover_model.jit.compile_kernel`); compiled or loaded from numba's cache once per process."""
     if "kernel" not in _state:
-        kernel = None
-        if ENABLED:
-            try:
-                import numba
-
-                namespace = globals()
-                for name in _FUNCTIONS:                    # callees first: the callers look them up when compiled
-                    if not hasattr(namespace[name], "py_func"):
-                        namespace[name] = numba.njit(cache=True, nogil=True)(namespace[name])
-                kernel = namespace["solve_batch"]
-                _warm_up(kernel)
-            except Exception as error:                     # numba missing or failing: the reference is used
-                warnings.warn(f"rover_model: the compiled exact-contact kernel is not available ({error!r}); "
-                              "using the numpy reference", RuntimeWarning, stacklevel=2)
-                for name in _FUNCTIONS:
-                    if hasattr(globals()[name], "py_func"):
-                        globals()[name] = globals()[name].py_func
-                kernel = None
-        _state["kernel"] = kernel
+        _state["kernel"] = jit.compile_kernel(globals(), _FUNCTIONS, "solve_batch", _warm_up,
+                                              "the compiled exact-contact kernel")
     return _state["kernel"]
 
 

@@ -514,7 +514,8 @@ def _one_posture_response(loads: SideLoads, tau, mu_s, mu_d, inertia) -> PlanarR
     sides = loads.sides
     radius = np.broadcast_to(sides.wheel_radius_m, (1, 2))
     out = [planar_response_one(sides.contact_points_m[0, s], sides.contact_angles_rad[0, s],
-                               sides.bogie_pivot_m[0, s], sides.rocker_pivot_m[0, s], radius[0, s], tau[s], loads.force_z_n[0, s], loads.moment_y_nm[0, s], mu_s[s], mu_d[s],
+                               sides.bogie_pivot_m[0, s], sides.rocker_pivot_m[0, s], radius[0, s], tau[s],
+                               loads.force_z_n[0, s], loads.moment_y_nm[0, s], mu_s[s], mu_d[s],
                                None if inertia is None else inertia[s]) for s in range(2)]
     return PlanarResponse(
         normal_forces_n=np.array([[o.normal_forces_n for o in out]]),

@@ -14,19 +14,18 @@ triple (all enumerated), with the reference's order of preference. The numbers a
 rounding (tests compare them on random sides).
 
 Compiled on first use into numba's on-disk cache (``scripts/setup.sh`` does it once); ``ROVER_MODEL_COMPILED=0``
-(:data:`rover_model.contact_kernel.ENABLED`) or numba failing to compile selects the reference.
+or numba failing to compile selects the reference (:mod:`rover_model.jit`).
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
-from rover_model import contact_kernel
+from rover_model import jit
 
-__all__ = ["compiled", "OBJECTIVE_CODES"]
+__all__ = ["compiled", "distribute", "OBJECTIVE_CODES"]
 
 #: Objectives the kernel computes, and their codes.
 OBJECTIVE_CODES = {"power": 0, "traction": 1}
@@ -140,6 +139,15 @@ def _vertex(ax, ay, c, line, j, k):
 
 
 # ---------------------------------------------------------------------------------------------------- power
+def _cheaper(ax, ay, c, n_rows, tol, w, e_t, f_t, x0, x1, valid, best):
+    """``best`` (x0, x1, power) or the candidate (x0, x1) instead if it is valid, feasible and cheaper."""
+    if valid and _feasible(ax, ay, c, n_rows, tol, x0, x1):
+        cost = _power(w, e_t, f_t, x0, x1)
+        if cost < best[2]:
+            return x0, x1, cost
+    return best
+
+
 def _power_optimum(ax, ay, c, line, n_rows, w, e_t, f_t, tol, lo, hi):
     """The feasible candidate of least power among the unconstrained minimiser, the minimiser on each row's line
     and every vertex, in that order, the first on ties (``distribution._power_optimum``): (x0, x1, found).
@@ -154,13 +162,10 @@ def _power_optimum(ax, ay, c, line, n_rows, w, e_t, f_t, tol, lo, hi):
         p0 += w[i] * f_t[i] * e_t[i, 0]
         p1 += w[i] * f_t[i] * e_t[i, 1]
     det = q00 * q11 - q01 * q10
-    best_x0, best_x1, best_cost = 0.0, 0.0, math.inf
     xu0 = -(q11 * p0 - q01 * p1) / det
     xu1 = -(q00 * p1 - q10 * p0) / det
-    if _feasible(ax, ay, c, n_rows, tol, xu0, xu1):
-        cost = _power(w, e_t, f_t, xu0, xu1)
-        if cost < best_cost:
-            best_x0, best_x1, best_cost = xu0, xu1, cost
+    best = (0.0, 0.0, math.inf)
+    best = _cheaper(ax, ay, c, n_rows, tol, w, e_t, f_t, xu0, xu1, True, best)
     for k in range(n_rows):
         if not lo[k] <= hi[k]:
             continue
@@ -171,11 +176,7 @@ def _power_optimum(ax, ay, c, line, n_rows, w, e_t, f_t, tol, lo, hi):
         s = -(d0 * qx0 + d1 * qx1) / (d0 * qd0 + d1 * qd1)
         if not (s >= lo[k] and s <= hi[k]):
             continue
-        x0, x1 = x00 + s * d0, x01 + s * d1
-        if _feasible(ax, ay, c, n_rows, tol, x0, x1):
-            cost = _power(w, e_t, f_t, x0, x1)
-            if cost < best_cost:
-                best_x0, best_x1, best_cost = x0, x1, cost
+        best = _cheaper(ax, ay, c, n_rows, tol, w, e_t, f_t, x00 + s * d0, x01 + s * d1, True, best)
     for j in range(n_rows):
         if not lo[j] <= hi[j]:
             continue
@@ -183,12 +184,9 @@ def _power_optimum(ax, ay, c, line, n_rows, w, e_t, f_t, tol, lo, hi):
             if not lo[k] <= hi[k]:
                 continue
             x0, x1, valid = _vertex(ax, ay, c, line, j, k)
-            if valid and _feasible(ax, ay, c, n_rows, tol, x0, x1):
-                cost = _power(w, e_t, f_t, x0, x1)
-                if cost < best_cost:
-                    best_x0, best_x1, best_cost = x0, x1, cost
-    if math.isfinite(best_cost):
-        return best_x0, best_x1, True
+            best = _cheaper(ax, ay, c, n_rows, tol, w, e_t, f_t, x0, x1, valid, best)
+    if math.isfinite(best[2]):
+        return best[0], best[1], True
     return xu0, xu1, False
 
 
@@ -528,36 +526,19 @@ def distribute(objective, matrix, offset, mu, tau_lim, w_t, tol, singular, out_x
 
 
 # ---------------------------------------------------------------------------------------------------- compiling
-_FUNCTIONS = ("_rows", "_normalise_row", "_feasible", "_intervals", "_power", "_vertex", "_power_optimum", "_ratio_at",
-              "_quadratic_roots", "_poly", "_sign", "_cubic_roots_unit", "_consider", "_piece_rows", "_isolated",
-              "_traction_optimum", "_conflicts", "distribute")
+_FUNCTIONS = ("_rows", "_normalise_row", "_feasible", "_intervals", "_power", "_vertex", "_cheaper", "_power_optimum",
+              "_ratio_at", "_quadratic_roots", "_poly", "_sign", "_cubic_roots_unit", "_consider", "_piece_rows",
+              "_isolated", "_traction_optimum", "_conflicts", "distribute")
 _state: dict = {}
 
 
 def compiled():
-    """The numba-compiled :func:`distribute`, or None when disabled (``contact_kernel.ENABLED``) or when numba is
-    missing or cannot compile it (with a warning); compiled or loaded from numba's cache once per process."""
+    """The numba-compiled :func:`distribute`, or None when disabled or when numba is missing or cannot compile it
+    (:func:`rover_model.jit.compile_kernel`); compiled or loaded from numba's cache once per process."""
     if "kernel" not in _state:
-        kernel = None
-        if contact_kernel.ENABLED:
-            try:
-                import numba
-
-                namespace = globals()
-                for name in _FUNCTIONS:                    # callees first: the callers look them up when compiled
-                    if not hasattr(namespace[name], "py_func"):
-                        # numpy's division semantics (inf and NaN, as the reference's errstate("ignore")).
-                        namespace[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(namespace[name])
-                kernel = namespace["distribute"]
-                _warm_up(kernel)
-            except Exception as error:                     # numba missing or failing: the reference is used
-                warnings.warn(f"rover_model: the compiled torque distribution is not available ({error!r}); "
-                              "using the numpy reference", RuntimeWarning, stacklevel=2)
-                for name in _FUNCTIONS:
-                    if hasattr(globals()[name], "py_func"):
-                        globals()[name] = globals()[name].py_func
-                kernel = None
-        _state["kernel"] = kernel
+        # numpy's division semantics (inf and NaN, as the reference's errstate("ignore")).
+        _state["kernel"] = jit.compile_kernel(globals(), _FUNCTIONS, "distribute", _warm_up,
+                                              "the compiled torque distribution", error_model="numpy")
     return _state["kernel"]
 
 

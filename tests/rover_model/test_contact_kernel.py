@@ -149,10 +149,10 @@ def _run(code: str, **env) -> subprocess.CompletedProcess:
 
 def test_environment_switch_selects_the_reference():
     out = _run("""
-        from rover_model import contact_kernel, statics_kernel, terrain
+        from rover_model import contact_kernel, jit, statics_kernel, terrain
         from rover_model.geometry import preset
         from rover_model.kinematics import solve_posture
-        assert not contact_kernel.ENABLED and contact_kernel.compiled() is None and statics_kernel.compiled() is None
+        assert not jit.ENABLED and contact_kernel.compiled() is None and statics_kernel.compiled() is None
         p = solve_posture(terrain.flat(1.0, 1.0), preset("fsrl"), 0.5, 0.3, 0.0)
         print(p.closure_state is None, abs(p.roll_rad) < 1e-12)
     """, ROVER_MODEL_COMPILED="0")

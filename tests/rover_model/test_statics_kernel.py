@@ -21,17 +21,23 @@ FLOAT_FIELDS = ("traction_forces_n", "normal_forces_n", "wheel_torques_nm", "obj
 FLAG_FIELDS = ("feasible", "singular", "active_constraints", "conflicting_constraints")
 
 
+def _rough_batch(seed: int, n: int):
+    """The lab rover and n postures on rough ground (random poses and headings)."""
+    g = preset("fsrl")
+    t = terrain_mod.random_rough(rms_height_m=0.01, correlation_length_m=0.1, seed=seed, length_m=3.0, width_m=3.0,
+                                 spacing_m=g.wheel_radius_m / 2)
+    rng = np.random.default_rng(seed)
+    return g, t, solve_posture_batch(t, g, rng.uniform(0.5, 2.5, n), rng.uniform(0.5, 2.5, n),
+                                     rng.uniform(-math.pi, math.pi, n))
+
+
 @pytest.fixture(scope="module")
 def rover_sides():
     """The sides of 1,500 postures on rough ground, with extra loads and friction from slippery to grippy (about a
     tenth infeasible), and three singular sides (the rear normal force through the bogie pivot, B-8)."""
-    g = preset("fsrl")
-    t = terrain_mod.random_rough(rms_height_m=0.01, correlation_length_m=0.1, seed=8, length_m=3.0, width_m=3.0,
-                                 spacing_m=g.wheel_radius_m / 2)
-    rng = np.random.default_rng(8)
     n = 1500
-    x, y = rng.uniform(0.5, 2.5, n), rng.uniform(0.5, 2.5, n)
-    batch = solve_posture_batch(t, g, x, y, rng.uniform(-math.pi, math.pi, n))
+    g, _, batch = _rough_batch(8, n)
+    rng = np.random.default_rng(80)
     ok = np.flatnonzero(batch.ok)
     loads = side_loads(g, batch, wrench=np.concatenate([rng.normal(0.0, 3.0, (n, 3)), rng.normal(0.0, 0.3, (n, 3))],
                                                      axis=1))
@@ -70,12 +76,7 @@ def test_compiled_distribution_equals_the_reference(rover_sides, objective, monk
 
 
 def test_compiled_statics_of_a_posture_batch_equal_the_reference(monkeypatch):
-    g = preset("fsrl")
-    t = terrain_mod.random_rough(rms_height_m=0.01, correlation_length_m=0.1, seed=9, length_m=3.0, width_m=3.0,
-                                 spacing_m=g.wheel_radius_m / 2)
-    rng = np.random.default_rng(9)
-    batch = solve_posture_batch(t, g, rng.uniform(0.5, 2.5, 300), rng.uniform(0.5, 2.5, 300),
-                                rng.uniform(-math.pi, math.pi, 300))
+    g, t, batch = _rough_batch(9, 300)
     fast = solve_statics(t, g, batch, mu=0.1, objective="traction")
     with monkeypatch.context() as m:
         m.setattr(statics_kernel, "compiled", lambda: None)
@@ -92,12 +93,8 @@ def test_one_posture_response_is_the_batch_row(inertia):
     """planar_response of one posture goes through the compiled side search: the batch's answers, bit for bit."""
     from rover_model.statics import planar_response
 
-    g = preset("fsrl")
-    t = terrain_mod.random_rough(rms_height_m=0.01, correlation_length_m=0.1, seed=3, length_m=3.0, width_m=3.0,
-                                 spacing_m=g.wheel_radius_m / 2)
-    rng = np.random.default_rng(3)
-    batch = solve_posture_batch(t, g, rng.uniform(0.5, 2.5, 120), rng.uniform(0.5, 2.5, 120),
-                                rng.uniform(-math.pi, math.pi, 120))
+    g, _, batch = _rough_batch(3, 120)
+    rng = np.random.default_rng(30)
     tau = rng.uniform(-0.5, 0.8, (120, 6))
     kw = dict(mu_static=rng.uniform(0.3, 0.8, 6), mu_dynamic=0.25, wheel_inertia_kgm2=inertia)
     rows = planar_response(g, batch, tau, **kw)
