@@ -150,6 +150,7 @@ fi
 # rover_model's numpy reference; the cache is built whatever it says.)
 JIT_STAMP="$ROVER_VENV/.rover-compiled-step.sha256"
 jit_hash="$( { cat "$REQ_STAMP"; cat "$ROVER_ROOT/rover_model/rover_model/planar.py" \
+               "$ROVER_ROOT/rover_model/rover_model/jit.py" \
                "$ROVER_ROOT/rover_model/rover_model/contact_kernel.py" \
                "$ROVER_ROOT/rover_model/rover_model/statics_kernel.py" \
                "$ROVER_ROOT/rover_traction/rover_traction/simulation.py"; } | hash_stdin )"
