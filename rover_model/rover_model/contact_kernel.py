@@ -9,9 +9,10 @@ with the numpy reference to rounding (tests compare them on random poses). Only 
 skipped: segments outside the region a circle sweeps, and sweep candidates ordered after the best one by a cheap
 monotone function of their angle (within a margin far above rounding, the exact angle decides).
 
-A warm start (:func:`solve_one` with the closure unknowns and the sweep angles of a nearby solution) starts the
-iteration there and searches the first contacts about the previous angles at once, as the reference does from its
-second iteration on.
+A warm start (:func:`solve`'s ``init``: the closure unknowns, sweep angles and Jacobian estimate of a nearby
+solution, ``Posture.closure_state``) starts the iteration there and searches the first contacts about the previous
+angles at once, as the reference does from its second iteration on. Each contact search keeps the facets near its
+region for the next iterations while the region moves less than ``_LIST_MARGIN``.
 
 The kernel is compiled on first use into numba's on-disk cache (``__pycache__`` beside this file);
 ``scripts/setup.sh`` does it once. ``ROVER_MODEL_COMPILED=0`` in the environment, or numba failing to compile,

@@ -48,6 +48,9 @@ point; these three corrections are iterated together (Broyden's method from the 
 thesis's correction and a rigid slide imply) until every closure residual is below ``tolerance_m``.
 ``residual_m`` reports the largest one.
 
+The exact model runs as compiled code (:mod:`rover_model.contact_kernel`), pose by pose as the numpy functions
+below do it, which stay as the reference (``ROVER_MODEL_COMPILED=0``, :mod:`rover_model.jit`).
+
 Wheel order everywhere: rear right, middle right, front right, rear left, middle left, front left.
 Pivot order: right rocker-body pivot, right bogie pivot, left rocker-body pivot, left bogie pivot.
 """
