@@ -82,6 +82,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from rover_model import contact_kernel, statics_kernel
 from rover_model.body_pose import CONTACT_MODELS
 from rover_model.energy import EnergyMeter
 from rover_model.errors import RoverModelError
@@ -198,6 +199,10 @@ class ForceEstimator(Node):
         self._markers_cleared = False
         self._energy = EnergyMeter(self._p["input_timeout_s"])
 
+        # Load (or compile) the compiled posture and statics kernels before joining the graph: loading them in
+        # the first estimate takes seconds, while a lockstep simulator runs on without this node.
+        contact_kernel.compiled()
+        statics_kernel.compiled()
         self._wrench_pubs = [create_publisher(self, topic) for topic in WHEEL_CONTACT_TOPICS]
         self._slip_pub = create_publisher(self, WHEEL_SLIP_TOPIC)
         self._markers_pub = create_publisher(self, MARKERS_TOPIC)

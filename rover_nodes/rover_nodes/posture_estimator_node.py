@@ -74,6 +74,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from rover_model import contact_kernel, statics_kernel
 from rover_model.attitude import GravityFilter
 from rover_model.body_pose import CONTACT_MODELS, BodyPosture, solve_posture_at_body
 from rover_model.errors import OffMapError, RoverModelError
@@ -187,6 +188,10 @@ class PostureEstimator(Node):
         self._geometry, self._pending_geometry = self._pending_geometry, None
         self._filter = self._make_filter()
 
+        # Load (or compile) the compiled posture and statics kernels before joining the graph: loading them in
+        # the first estimate takes seconds, while a lockstep simulator runs on without this node.
+        contact_kernel.compiled()
+        statics_kernel.compiled()
         self._pose_pub = create_publisher(self, POSTURE_TOPIC)
         self._joints_pub = create_publisher(self, POSTURE_JOINT_STATES_TOPIC)
         self._diagnostics_pub = create_publisher(self, DIAGNOSTICS_TOPIC)

@@ -372,13 +372,13 @@ class _Monitor:
 
     def recorder_ready(self, exclude: str = "") -> bool:
         """The recorder subscribes to every interface topic (but ``exclude``) that has a publisher, the
-        simulator's among them."""
+        simulator's and the two estimators' among them (an estimator publishes once its kernels are loaded)."""
         import re
 
-        from rover_msgs_py.interface import JOINT_STATES_TOPIC, TOPICS
+        from rover_msgs_py.interface import JOINT_STATES_TOPIC, POSTURE_TOPIC, TOPICS, WHEEL_SLIP_TOPIC
 
         published = [t for t in TOPICS if self.node.count_publishers(t) and not (exclude and re.search(exclude, t))]
-        return JOINT_STATES_TOPIC in published and all(
+        return {JOINT_STATES_TOPIC, POSTURE_TOPIC, WHEEL_SLIP_TOPIC} <= set(published) and all(
             any(info.node_name == RECORDER_NAME for info in self.node.get_subscriptions_info_by_topic(t))
             for t in published)
 
