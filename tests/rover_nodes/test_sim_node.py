@@ -64,7 +64,8 @@ class Client(GraphClient):
         self.command_pub = self.node.create_publisher(command.msg_type, command.name, command.qos)
         self.answering = False       # answer each /joint_states sample with TORQUES_NM
         self.answered_stamps = []    # stamps (s) of the samples answered
-        self._clients = {name: self.node.create_client(spec.srv_type, name) for name, spec in iface.SERVICES.items()}
+        self._clients = {name: self.node.create_client(spec.srv_type, name) for name, spec in iface.SERVICES.items()
+                         if spec.server == "sim"}
 
     def _store(self, topic):
         def callback(msg):
