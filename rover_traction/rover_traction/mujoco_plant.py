@@ -37,7 +37,7 @@ from rover_model.planar import WheelState
 from rover_model.stability import ROCKER_BOGIE_CYCLIC_ORDER, _nominal_stability, thesis_angle_margin
 from rover_traction.mujoco_model import MujocoSettings, build_model, initial_qpos
 from rover_traction.simulation import (SLIP_SPEED_FLOOR_M_S, Outcome, Randomisation, Readings, SensorParams,
-                                       TrialResults, _holding_torques, check_run, draw_trials, noise_generators,
+                                       TrialResults, _holding_torques, check_command, check_run, draw_trials, noise_generators,
                                        tachometer_sample)
 from rover_traction.tasks import Task
 
@@ -596,12 +596,7 @@ class MujocoPlant:
             If the commands are not finite or of the wrong shape.
         """
         n, task = self.n_trials, self.task
-        command = np.array(command_torques_nm, dtype=float)
-        if command.shape not in ((6,), (n, 6)):
-            raise RoverModelError(f"command torques must have shape (6,) or ({n}, 6); got {command.shape}")
-        if not np.all(np.isfinite(command)):
-            raise RoverModelError("command torques must be finite")
-        command = np.broadcast_to(command, (n, 6))
+        command = np.broadcast_to(check_command(command_torques_nm, n), (n, 6))
         now = self.step_count * self.dt_s + self.dt_s
         timeout = now >= task.time_limit_s - 1e-9
         self._command[self._done] = 0.0

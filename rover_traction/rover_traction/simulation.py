@@ -695,6 +695,19 @@ def check_run(n_trials, control_rate_hz, sensors: SensorParams) -> None:
     validation.positive(sensors.tach_rate_hz, "SensorParams.tach_rate_hz", unit="Hz")
 
 
+def check_command(command_torques_nm, n_trials: int) -> np.ndarray:
+    """A plant's commanded torques as a float array of shape (6,) or (n_trials, 6), N m; RoverModelError unless
+    finite and of one of those shapes."""
+    command = np.array(command_torques_nm, dtype=float)
+    if command.shape not in ((6,), (n_trials, 6)):
+        raise RoverModelError(f"command torques must have shape (6,) or ({n_trials}, 6); got {command.shape}")
+    # A sum of a few Python floats is finite exactly when every term is: cheaper than numpy for one trial.
+    finite = math.isfinite(sum(command.ravel().tolist())) if command.size <= 60 else False
+    if not finite and not np.all(np.isfinite(command)):
+        raise RoverModelError("command torques must be finite")
+    return command
+
+
 # ---------------------------------------------------------------------------------------------------- simulator
 @dataclass(frozen=True)
 class Readings:
@@ -949,12 +962,7 @@ class RoverSimulator:
             If the commands are not finite or of the wrong shape.
         """
         n = self.n_trials
-        command = np.array(command_torques_nm, dtype=float)
-        if command.shape not in ((6,), (n, 6)):
-            raise RoverModelError(f"command torques must have shape (6,) or ({n}, 6); got {command.shape}")
-        finite = math.isfinite(sum(command.ravel().tolist())) if command.size <= 60 else False
-        if not finite and not np.all(np.isfinite(command)):
-            raise RoverModelError("command torques must be finite")
+        command = check_command(command_torques_nm, n)
         if self._kernel is None:
             self._advance_numpy(np.broadcast_to(command, (n, 6)))
         else:
